@@ -1,0 +1,8 @@
+"""PPLC: offline learning of a swing-speed controller for cutter suction dredgers.
+
+The method follows Wei et al., "PPLC: Data-driven offline learning approach
+for excavating control of cutter suction dredgers". One module per concept;
+see DESIGN.md in the project's shared notes and the README.
+"""
+
+__version__ = "0.1.0"

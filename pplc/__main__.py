@@ -1,0 +1,3 @@
+from pplc.cli import main
+
+raise SystemExit(main())
