@@ -1,0 +1,48 @@
+# PPLC: two commands on a fresh machine (Python 3.11):
+#   make reproduce   install (if needed) and run the whole study (snakemake --cores 2)
+#   make test        install (if needed) and run the test suite
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+CORES ?= 2
+STAMP := $(VENV)/.pplc-installed
+
+.PHONY: setup reproduce test lint smoke report clean-results
+
+setup: $(STAMP)
+
+# Re-run the install whenever the pinned requirements or the build script change.
+$(STAMP): environment.txt scripts/install_minepy.sh pyproject.toml
+	@set -e; \
+	step() { echo "setup: $$1"; }; \
+	fail() { echo "setup: FAILED at step: $$1" >&2; exit 1; }; \
+	if [ ! -x $(PY) ]; then step "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV) || fail "create venv"; fi; \
+	step "installing pinned requirements (environment.txt)"; \
+	$(PY) -m pip install -q --disable-pip-version-check -r environment.txt || fail "pip install -r environment.txt"; \
+	step "building minepy from its sdist"; \
+	bash scripts/install_minepy.sh $(VENV) || fail "minepy build"; \
+	step "installing the pplc package (editable)"; \
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . >/dev/null || fail "pip install -e ."; \
+	$(PY) -c "import torch, minepy, mlflow, snakemake, pplc" || fail "import check"; \
+	touch $(STAMP); step "done"
+
+reproduce: setup
+	$(VENV)/bin/snakemake --cores $(CORES)
+
+test: setup
+	$(VENV)/bin/pytest -q
+
+lint: setup
+	$(VENV)/bin/ruff check pplc tests benchmarks
+	$(VENV)/bin/ruff format --check pplc tests benchmarks
+	$(VENV)/bin/snakefmt --check Snakefile workflow/rules
+
+smoke: setup
+	$(VENV)/bin/snakemake --cores $(CORES) --configfile tests/smoke.yaml
+
+report: setup
+	$(VENV)/bin/snakemake --cores 1 --report results/report.html
+
+clean-results:
+	rm -rf results

@@ -1,0 +1,15 @@
+# PPLC: offline learning of a swing-speed controller for cutter suction dredgers.
+# `snakemake --cores 2` runs the whole study; see README.md.
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/data.smk"
+
+
+rule all:
+    input:
+        all_targets(),
+    default_target: True

@@ -1,0 +1,38 @@
+# PPLC: the paper-scale run on the embedded dredger (12 h of 1 Hz logs).
+# Validated against workflow/schemas/config.schema.yaml at start-up; unknown
+# keys are rejected. Every key is documented in the schema.
+results: results
+experiment: pplc
+seed: 0
+
+# `plant` simulates logs with the embedded dredger. For your own logs, replace
+# it with a mapping (see README, "Your own logs"):
+# data:
+#   path: /path/to/logs.csv           # CSV or Parquet
+#   timestamp: time                   # timestamp column
+#   target: slurry_cv_pct             # slurry concentration
+#   action: swing_speed_m_min         # swing-speed setpoint (or measured speed)
+#   safety:                           # the five safety concerns
+#     density: mixture_density_t_m3
+#     cutter_current: cutter_motor_current_a
+#     pump_current: ladder_pump_motor_current_a
+#     vacuum: suction_vacuum_kpa
+#     velocity: flow_velocity_m_s
+data: plant
+
+simulate:
+  hours: 12
+  seed: 0
+
+plant: {}
+
+ingest:
+  max_interp_s: 30
+  min_segment_s: 120
+  hampel_half_window: 5
+  hampel_n_sigma: 5.0
+  stuck_run_s: 120
+  max_nan_fraction: 0.2
+
+window: 7
+train_fraction: 0.8

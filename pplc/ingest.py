@@ -1,0 +1,455 @@
+"""Ingest: turn a dredger's raw monitoring logs into clean 1 Hz segments (source §5.1).
+
+Reads a CSV or Parquet file with a timestamp column and numeric channels, given
+the roles of the channels (target = slurry concentration, action = swing speed,
+and the five safety concerns of :mod:`pplc.channels`). It copes with what real
+monitoring logs contain:
+
+1. sampling other than 1 Hz, or irregular: samples are put on a 1 s grid
+   (rounded to the nearest second, averaged within a second); seconds with no
+   sample are gaps;
+2. spikes: a Hampel filter (rolling median ± ``n_sigma`` robust sigmas) on
+   channels with more than a handful of distinct values replaces outliers by
+   the rolling median;
+3. stuck sensors: a run of identical values of at least ``stuck_run_s`` in a
+   channel that otherwise changes most seconds is masked as a gap;
+4. constant or empty channels are dropped;
+5. short gaps (up to ``max_interp_s``) are interpolated linearly;
+6. non-role channels missing more than ``max_nan_fraction`` are dropped;
+7. rows still incomplete are removed and the series is split into segments at
+   every cut; segments shorter than ``min_segment_s`` are dropped. Later stages
+   never learn across a segment boundary (column ``segment``).
+
+Everything is validated before anything is written; a user mistake raises
+:class:`pplc.io.UserInputError` naming the file, column and row (1-based data
+row, header excluded), and the output folder is left untouched.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pplc.channels import CHANNEL_TABLE_COLUMNS, SAFETY_CONCERNS
+from pplc.io import UserInputError, write_csv, write_json, write_parquet
+
+#: Channels with at most this many distinct values (status flags, modes) are
+#: neither spike-filtered nor checked for sticking.
+FLAG_MAX_LEVELS = 10
+#: A channel is checked for sticking only if it changes on at least this share
+#: of consecutive samples (noisy analogue signals do; slow quantised ones don't).
+STUCK_MIN_CHANGE_SHARE = 0.5
+
+
+@dataclass
+class Roles:
+    """Which column plays which part."""
+
+    timestamp: str
+    target: str
+    action: str
+    safety: dict[str, str] = field(default_factory=dict)  # concern -> column
+
+    def columns(self) -> list[str]:
+        return [self.target, self.action, *self.safety.values()]
+
+    def as_dict(self) -> dict:
+        return {
+            "timestamp": self.timestamp,
+            "target": self.target,
+            "action": self.action,
+            "safety": dict(self.safety),
+        }
+
+
+@dataclass
+class IngestParams:
+    max_interp_s: int = 30
+    min_segment_s: int = 120
+    hampel_half_window: int = 5
+    hampel_n_sigma: float = 5.0
+    stuck_run_s: int = 120
+    max_nan_fraction: float = 0.2
+    min_rows: int = 40
+
+
+def min_rows_for(window: int, train_fraction: float) -> int:
+    """Rows needed so that both the training and the held-out part hold a window and its successor."""
+    return int(math.ceil((window + 1) / min(train_fraction, 1.0 - train_fraction)))
+
+
+# ---------------------------------------------------------------------------
+# Reading and validation
+# ---------------------------------------------------------------------------
+
+
+def read_table(path) -> pd.DataFrame:
+    """Read a CSV or Parquet file; anything else is a user error."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserInputError("file not found", file=path)
+    with open(path, "rb") as fh:
+        head = fh.read(4)
+    if not head:
+        raise UserInputError("file is empty", file=path)
+    if head == b"PAR1" or path.suffix.lower() in (".parquet", ".pq"):
+        try:
+            return pd.read_parquet(path)
+        except Exception as exc:
+            raise UserInputError(f"not a readable Parquet file ({exc.__class__.__name__})", file=path) from None
+    if path.suffix.lower() not in (".csv", ".txt", ".tsv", ""):
+        raise UserInputError(f"not a CSV or Parquet file (suffix '{path.suffix}')", file=path)
+    try:
+        sample = open(path, encoding="utf-8").read(4096)
+    except UnicodeDecodeError:
+        raise UserInputError("not a CSV or Parquet file (binary content)", file=path) from None
+    sep = "\t" if path.suffix.lower() == ".tsv" or sample.count("\t") > sample.count(",") else ","
+    try:
+        return pd.read_csv(path, sep=sep, low_memory=False)
+    except pd.errors.EmptyDataError:
+        raise UserInputError("file is empty", file=path) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise UserInputError(f"not a readable CSV file: {str(exc).splitlines()[0]}", file=path) from None
+
+
+def _require_column(df: pd.DataFrame, name: str, role: str, path) -> None:
+    if name not in df.columns:
+        close = difflib.get_close_matches(name, [str(c) for c in df.columns], n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise UserInputError(f"{role} column not found{hint}", file=path, column=name)
+
+
+def parse_timestamps(raw: pd.Series, path, column: str) -> pd.Series:
+    """Parse timestamps (ISO strings, datetimes, or numbers = seconds since epoch); check order."""
+    if raw.isna().any():
+        row = int(np.flatnonzero(raw.isna().to_numpy())[0]) + 1
+        raise UserInputError("empty timestamp", file=path, column=column, row=row)
+    if pd.api.types.is_datetime64_any_dtype(raw):
+        ts = raw
+    elif pd.api.types.is_numeric_dtype(raw) and not pd.api.types.is_bool_dtype(raw):
+        ts = pd.to_datetime(raw.astype(float), unit="s", errors="coerce")
+    else:
+        text = raw.astype(str)
+        ts = pd.to_datetime(text, errors="coerce", format="ISO8601")
+        if ts.isna().any():
+            ts = pd.to_datetime(text, errors="coerce", format="mixed")
+    bad = ts.isna().to_numpy()
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise UserInputError(f"unparseable timestamp '{raw.iloc[row]}'", file=path, column=column, row=row + 1)
+    if getattr(ts.dt, "tz", None) is not None:
+        ts = ts.dt.tz_convert("UTC").dt.tz_localize(None)
+    ns = ts.to_numpy(dtype="datetime64[ns]").astype(np.int64)
+    d = np.diff(ns)
+    if (d < 0).any():
+        row = int(np.flatnonzero(d < 0)[0]) + 2
+        raise UserInputError(
+            f"timestamps go backwards ('{raw.iloc[row - 1]}' after '{raw.iloc[row - 2]}')",
+            file=path,
+            column=column,
+            row=row,
+        )
+    if (d == 0).any():
+        row = int(np.flatnonzero(d == 0)[0]) + 2
+        raise UserInputError(f"duplicated timestamp '{raw.iloc[row - 1]}'", file=path, column=column, row=row)
+    return ts.reset_index(drop=True)
+
+
+def to_numeric_frame(df: pd.DataFrame, roles: Roles, path) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Convert every channel to float; text inside a numeric column is an error.
+
+    A column without a single numeric value (free text such as an operator's
+    name) is dropped and reported, unless it has a role.
+    """
+    out, dropped = {}, {}
+    for col in df.columns:
+        if col == roles.timestamp:
+            continue
+        s = df[col]
+        if pd.api.types.is_bool_dtype(s) or pd.api.types.is_numeric_dtype(s):
+            out[col] = s.astype(float).to_numpy()
+            continue
+        text = s.astype("string").str.strip()
+        num = pd.to_numeric(text.where(text != ""), errors="coerce")
+        bad = (text.notna() & (text != "") & num.isna()).to_numpy()
+        if bad.any():
+            if num.notna().any() or col in roles.columns():
+                row = int(np.flatnonzero(bad)[0])
+                raise UserInputError(f"text '{s.iloc[row]}' in a numeric column", file=path, column=col, row=row + 1)
+            dropped[str(col)] = "not numeric"
+            continue
+        out[col] = num.astype(float).to_numpy()
+    return pd.DataFrame(out), dropped
+
+
+# ---------------------------------------------------------------------------
+# Repairs (pure functions on the 1 Hz grid)
+# ---------------------------------------------------------------------------
+
+
+def to_1hz_grid(seconds: np.ndarray, values: pd.DataFrame) -> tuple[np.ndarray, pd.DataFrame]:
+    """Average samples within each whole second; seconds without a sample become NaN rows."""
+    sec = np.round(seconds).astype(np.int64)
+    if len(sec) > 1 and (np.diff(sec) == 1).all():
+        return sec, values.reset_index(drop=True)
+    binned = values.groupby(sec, sort=True).mean()
+    grid = np.arange(sec[0], sec[-1] + 1, dtype=np.int64)
+    return grid, binned.reindex(grid).reset_index(drop=True)
+
+
+def hampel(x: pd.Series, half_window: int, n_sigma: float) -> tuple[pd.Series, int]:
+    """Hampel filter: replace samples further than n_sigma robust sigmas from the rolling median.
+
+    The robust sigma is 1.4826 × the rolling median absolute deviation, floored
+    at the channel's typical one-step change so that flat quantised stretches
+    (MAD 0) do not turn every small step into a "spike".
+    """
+    w = 2 * half_window + 1
+    med = x.rolling(w, center=True, min_periods=half_window + 1).median()
+    mad = (x - med).abs().rolling(w, center=True, min_periods=half_window + 1).median()
+    step = np.nanmedian(np.abs(np.diff(x.to_numpy())))
+    floor = 1.4826 * step if np.isfinite(step) and step > 0 else np.finfo(float).tiny
+    sigma = np.maximum(1.4826 * mad, floor)
+    spikes = ((x - med).abs() > n_sigma * sigma) & x.notna() & med.notna()
+    return x.where(~spikes, med), int(spikes.sum())
+
+
+def run_lengths(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Starts and lengths of the runs of True in a boolean array."""
+    m = np.concatenate([[False], mask.astype(bool), [False]])
+    d = np.diff(m.astype(np.int8))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1)
+    return starts, ends - starts
+
+
+def mask_stuck(x: np.ndarray, min_run: int) -> tuple[np.ndarray, int]:
+    """Mask runs of at least ``min_run`` identical values in a normally changing channel."""
+    valid = ~np.isnan(x)
+    pairs = valid[1:] & valid[:-1]
+    if pairs.sum() < 2:
+        return x, 0
+    same = (x[1:] == x[:-1]) & pairs
+    if 1.0 - same.sum() / pairs.sum() < STUCK_MIN_CHANGE_SHARE:
+        return x, 0
+    starts, lengths = run_lengths(same)
+    y = x.copy()
+    masked = 0
+    for s, n in zip(starts, lengths):
+        if n + 1 >= min_run:  # n equal pairs = n + 1 equal samples
+            y[s : s + n + 1] = np.nan
+            masked += n + 1
+    return y, masked
+
+
+def interpolate_short_gaps(x: np.ndarray, max_gap: int) -> tuple[np.ndarray, int]:
+    """Linearly interpolate interior NaN runs of at most ``max_gap`` samples."""
+    nan = np.isnan(x)
+    if not nan.any() or max_gap <= 0 or nan.all():
+        return x, 0
+    starts, lengths = run_lengths(nan)
+    keep = (starts > 0) & (starts + lengths < len(x)) & (lengths <= max_gap)
+    if not keep.any():
+        return x, 0
+    idx = np.arange(len(x))
+    filled = np.interp(idx, idx[~nan], x[~nan])
+    fill = np.zeros(len(x), bool)
+    for s, n in zip(starts[keep], lengths[keep]):
+        fill[s : s + n] = True
+    y = x.copy()
+    y[fill] = filled[fill]
+    return y, int(fill.sum())
+
+
+# ---------------------------------------------------------------------------
+# The stage
+# ---------------------------------------------------------------------------
+
+
+def _channel_table(table_path, kept: list[str], roles: Roles) -> pd.DataFrame:
+    """The channel table of the kept channels, roles filled in from ``roles``."""
+    if table_path is not None:
+        table = read_table(table_path)
+        missing = [c for c in ("name",) if c not in table.columns]
+        if missing:
+            raise UserInputError("channel table has no 'name' column", file=table_path, column="name")
+        table = table.set_index("name").reindex(kept).reset_index()
+    else:
+        table = pd.DataFrame({"name": kept})
+    for col in CHANNEL_TABLE_COLUMNS:
+        if col not in table.columns:
+            table[col] = np.nan if col.startswith("alarm") else ""
+    concern_of = {v: k for k, v in roles.safety.items()}
+    table["role"] = [
+        "target" if n == roles.target else "action" if n == roles.action else "safety" if n in concern_of else ""
+        for n in table["name"]
+    ]
+    table["concern"] = [concern_of.get(n, "") for n in table["name"]]
+    for col in ("unit", "subsystem", "description"):
+        table[col] = table[col].fillna("").astype(str)
+    return table[list(CHANNEL_TABLE_COLUMNS)]
+
+
+def roles_from_table(table_path) -> Roles:
+    """Roles read from a channel table (``role`` and ``concern`` columns), timestamp 'timestamp'."""
+    table = read_table(table_path)
+    for col in ("name", "role"):
+        if col not in table.columns:
+            raise UserInputError("channel table lacks this column", file=table_path, column=col)
+    role = table.set_index("name")["role"].fillna("")
+    concern = table.set_index("name")["concern"].fillna("") if "concern" in table.columns else None
+
+    def only(r):
+        names = list(role.index[role == r])
+        if len(names) != 1:
+            raise UserInputError(f"expected exactly one channel with role '{r}', found {len(names)}", file=table_path)
+        return names[0]
+
+    safety = {}
+    if concern is not None:
+        safety = {c: n for n, c in concern.items() if c in SAFETY_CONCERNS}
+    return Roles(timestamp="timestamp", target=only("target"), action=only("action"), safety=safety)
+
+
+def ingest(
+    logs_path,
+    outdir,
+    roles: Roles,
+    params: IngestParams | None = None,
+    channels_path=None,
+    log=print,
+) -> dict:
+    """Clean ``logs_path`` into ``outdir/logs.parquet``, ``channels.csv`` and ``report.json``.
+
+    Returns ``{"metrics", "params", "artifacts"}`` for tracking.
+    """
+    p = params or IngestParams()
+    path = Path(logs_path)
+    df = read_table(path)
+    if len(df) == 0:
+        raise UserInputError("file has a header but no data rows", file=path)
+    _require_column(df, roles.timestamp, "timestamp", path)
+    for concern in roles.safety:
+        if concern not in SAFETY_CONCERNS:
+            raise UserInputError(f"unknown safety concern '{concern}' (expected one of {list(SAFETY_CONCERNS)})")
+    for name, role in [(roles.target, "target"), (roles.action, "action")] + [
+        (c, f"safety ({k})") for k, c in roles.safety.items()
+    ]:
+        _require_column(df, name, role, path)
+    if len(df) < p.min_rows:
+        raise UserInputError(
+            f"{len(df)} rows, but the configured window and split need at least {p.min_rows}", file=path
+        )
+    ts = parse_timestamps(df[roles.timestamp], path, roles.timestamp)
+    values, dropped = to_numeric_frame(df, roles, path)
+    if values[roles.target].isna().all():
+        raise UserInputError("target channel is entirely empty (NaN)", file=path, column=roles.target)
+    for col in roles.columns():
+        if values[col].isna().all():
+            raise UserInputError("role channel is entirely empty (NaN)", file=path, column=col)
+
+    rows_in = len(values)
+    t0 = ts.iloc[0]
+    seconds = (ts - t0).dt.total_seconds().to_numpy()
+    median_dt = float(np.median(np.diff(seconds))) if rows_in > 1 else 1.0
+    grid, values = to_1hz_grid(seconds, values)
+    log(f"ingest: {rows_in} rows, median interval {median_dt:.3g} s -> {len(grid)} s on the 1 Hz grid")
+
+    repairs: dict[str, dict[str, int]] = {}
+    for col in list(values.columns):
+        x = values[col]
+        levels = x.nunique(dropna=True)
+        if levels <= 1:
+            if col in roles.columns():
+                raise UserInputError("role channel is constant", file=path, column=col)
+            dropped[str(col)] = "constant" if levels == 1 else "empty"
+            values = values.drop(columns=col)
+            continue
+        rep = {"missing": int(x.isna().sum()), "spikes": 0, "stuck": 0, "interpolated": 0}
+        if levels > FLAG_MAX_LEVELS:
+            x, rep["spikes"] = hampel(x, p.hampel_half_window, p.hampel_n_sigma)
+            arr, rep["stuck"] = mask_stuck(x.to_numpy(dtype=float), p.stuck_run_s)
+        else:
+            arr = x.to_numpy(dtype=float)
+        arr, rep["interpolated"] = interpolate_short_gaps(arr, p.max_interp_s)
+        nan_share = float(np.isnan(arr).mean())
+        if nan_share > p.max_nan_fraction and col not in roles.columns():
+            dropped[str(col)] = f"missing {nan_share:.1%} after repair"
+            values = values.drop(columns=col)
+            continue
+        values[col] = arr
+        repairs[str(col)] = rep
+
+    # Rows still incomplete cut the series; contiguous complete runs are segments.
+    complete = ~values.isna().any(axis=1).to_numpy()
+    starts, lengths = run_lengths(complete)
+    keep_runs = lengths >= p.min_segment_s
+    segment = np.full(len(grid), -1, dtype=np.int64)
+    segments = []
+    for k, (s, n) in enumerate(zip(starts[keep_runs], lengths[keep_runs])):
+        segment[s : s + n] = k
+        segments.append(
+            {"segment": k, "start": str(t0 + pd.Timedelta(seconds=int(grid[s]))), "rows": int(n)}
+        )
+    keep = segment >= 0
+    rows_out = int(keep.sum())
+    if rows_out < p.min_rows:
+        raise UserInputError(
+            f"after cleaning only {rows_out} usable rows remain in segments of at least "
+            f"{p.min_segment_s} s; at least {p.min_rows} are needed",
+            file=path,
+        )
+    incomplete_by_channel = {
+        str(c): int(values[c].isna().sum()) for c in values.columns if values[c].isna().any()
+    }
+
+    clean = values.loc[keep].reset_index(drop=True)
+    clean.insert(0, "segment", segment[keep])
+    clean.insert(0, "timestamp", (t0 + pd.to_timedelta(grid[keep], unit="s")).astype("datetime64[ns]"))
+    kept = [c for c in clean.columns if c not in ("timestamp", "segment")]
+    table = _channel_table(channels_path, kept, roles)
+
+    report = {
+        "source": str(path),
+        "rows_in": rows_in,
+        "rows_out": rows_out,
+        "grid_seconds": int(len(grid)),
+        "median_interval_s": median_dt,
+        "resampled": bool(abs(median_dt - 1.0) > 1e-9 or len(grid) != rows_in),
+        "channels_in": int(len(df.columns) - 1),
+        "channels_out": len(kept),
+        "roles": roles.as_dict(),
+        "segments": segments,
+        "rows_removed_incomplete": int((~complete).sum()),
+        "rows_removed_short_segments": int(complete.sum() - rows_out),
+        "incomplete_seconds_by_channel": incomplete_by_channel,
+        "dropped": dropped,
+        "repairs": repairs,
+        "params": p.__dict__,
+    }
+    outdir = Path(outdir)
+    write_parquet(outdir / "logs.parquet", clean)
+    write_csv(outdir / "channels.csv", table)
+    write_json(outdir / "report.json", report)
+    log(
+        f"ingest: {rows_out} clean rows in {len(segments)} segments, {len(kept)} channels "
+        f"({len(dropped)} dropped)"
+    )
+    totals = {k: sum(r[k] for r in repairs.values()) for k in ("spikes", "stuck", "interpolated")}
+    return {
+        "metrics": {
+            "rows_in": rows_in,
+            "rows_out": rows_out,
+            "segments": len(segments),
+            "channels_out": len(kept),
+            "channels_dropped": len(dropped),
+            **{f"repaired_{k}": v for k, v in totals.items()},
+        },
+        "params": p.__dict__,
+        "artifacts": [outdir / "report.json", outdir / "channels.csv"],
+    }

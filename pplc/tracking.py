@@ -1,0 +1,176 @@
+"""MLflow tracking: one parent run per workflow invocation, one child run per job.
+
+The files under ``results/`` are the source of truth; MLflow mirrors them so
+its UI can compare runs (improved vs conventional CNN, TD3 vs DDPG).
+
+- Tracking URI: ``sqlite:///<absolute results root>/mlflow.db`` unless
+  ``MLFLOW_TRACKING_URI`` is set (a team server). An absolute path, because a
+  relative sqlite path breaks under ``snakemake --directory``.
+- The workflow's ``onstart`` calls :func:`start_parent`, which creates the
+  database and experiment once, before jobs fan out, and records the parent
+  run id in ``<results>/.mlflow/parent_run_id``. Each job then logs a child
+  run (tag ``mlflow.parentRunId``) with tags rule, wildcards, config hash and
+  git commit. ``MLFLOW_RUN_ID`` is never exported to jobs.
+- Parallel jobs share one sqlite file: every call retries on
+  ``database is locked``. Metrics go in batches (``log_batch``), curves as
+  stepped metrics, one batch per job rather than one call per value.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import time
+from pathlib import Path
+
+PARENT_FILE = Path(".mlflow") / "parent_run_id"
+_BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
+
+
+def tracking_uri(results_root) -> str:
+    env = os.environ.get("MLFLOW_TRACKING_URI")
+    if env:
+        return env
+    return f"sqlite:///{Path(results_root).resolve() / 'mlflow.db'}"
+
+
+def _retry(fn, *args, attempts: int = 30, **kwargs):
+    """Call ``fn`` and retry while sqlite reports a locked database."""
+    delay = 0.2
+    for i in range(attempts):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # MlflowException wraps sqlalchemy's OperationalError
+            if "locked" not in str(exc).lower() or i == attempts - 1:
+                raise
+            time.sleep(delay)
+            delay = min(delay * 1.5, 3.0)
+
+
+def client(results_root):
+    os.environ.pop("MLFLOW_RUN_ID", None)
+    from mlflow.tracking import MlflowClient
+
+    return MlflowClient(tracking_uri=tracking_uri(results_root))
+
+
+def ensure_experiment(results_root, experiment: str) -> str:
+    """Create the store and experiment if missing; return the experiment id."""
+    c = client(results_root)
+    exp = _retry(c.get_experiment_by_name, experiment)
+    if exp is not None:
+        return exp.experiment_id
+    artifacts = (Path(results_root).resolve() / "mlartifacts").as_uri()
+    try:
+        kwargs = {} if os.environ.get("MLFLOW_TRACKING_URI") else {"artifact_location": artifacts}
+        return _retry(c.create_experiment, experiment, **kwargs)
+    except Exception:
+        exp = _retry(c.get_experiment_by_name, experiment)  # created concurrently
+        if exp is None:
+            raise
+        return exp.experiment_id
+
+
+def git_commit() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        )
+        return out.stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def start_parent(results_root, experiment: str, config_hash: str, run_name: str = "workflow") -> str:
+    """Create the parent run of one workflow invocation and record its id."""
+    c = client(results_root)
+    exp_id = ensure_experiment(results_root, experiment)
+    tags = {"config_hash": config_hash, "git_commit": git_commit(), "kind": "workflow"}
+    run = _retry(c.create_run, exp_id, run_name=run_name, tags=tags)
+    path = Path(results_root) / PARENT_FILE
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(run.info.run_id + "\n")
+    os.replace(tmp, path)
+    return run.info.run_id
+
+
+def parent_run_id(results_root) -> str | None:
+    path = Path(results_root) / PARENT_FILE
+    return path.read_text().strip() if path.exists() else None
+
+
+def end_parent(results_root, status: str = "FINISHED") -> None:
+    run_id = parent_run_id(results_root)
+    if run_id:
+        _retry(client(results_root).set_terminated, run_id, status)
+
+
+def log_job(
+    results_root,
+    experiment: str,
+    rule: str,
+    *,
+    wildcards: dict | None = None,
+    config_hash: str = "",
+    params: dict | None = None,
+    metrics: dict | None = None,
+    curves: dict | None = None,
+    artifacts: list | None = None,
+) -> str:
+    """Log one job as a child run of the current workflow run; return its id.
+
+    ``metrics`` maps names to floats; ``curves`` maps names to sequences logged
+    with ``step`` = index (per epoch or per episode); ``artifacts`` are paths.
+    """
+    from mlflow.entities import Metric, Param
+
+    c = client(results_root)
+    exp_id = ensure_experiment(results_root, experiment)
+    wildcards = dict(wildcards or {})
+    wc_text = ",".join(f"{k}={v}" for k, v in sorted(wildcards.items()))
+    tags = {"rule": rule, "wildcards": wc_text, "config_hash": config_hash, "git_commit": git_commit()}
+    tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})
+    parent = parent_run_id(results_root)
+    if parent:
+        tags["mlflow.parentRunId"] = parent
+    name = rule + (f"[{wc_text}]" if wc_text else "")
+    run_id = _retry(c.create_run, exp_id, run_name=name, tags=tags).info.run_id
+
+    now = int(time.time() * 1000)
+    entries = [Metric(k, float(v), now, 0) for k, v in (metrics or {}).items() if _finite(v)]
+    for k, values in (curves or {}).items():
+        entries += [Metric(k, float(v), now, i) for i, v in enumerate(values) if _finite(v)]
+    plist = [Param(k, str(v)[:6000]) for k, v in _flatten(params or {}).items()]
+    for i in range(0, len(plist), 100):  # MLflow: at most 100 params per batch
+        _retry(c.log_batch, run_id, params=plist[i : i + 100])
+    for i in range(0, len(entries), _BATCH):
+        _retry(c.log_batch, run_id, metrics=entries[i : i + _BATCH])
+    for path in artifacts or []:
+        if Path(path).is_file():
+            _retry(c.log_artifact, run_id, str(path))
+    _retry(c.set_terminated, run_id, "FINISHED")
+    return run_id
+
+
+def _finite(v) -> bool:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return False
+    return f == f and abs(f) != float("inf")
+
+
+def _flatten(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict):
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out

@@ -1,0 +1,14 @@
+# Tiny-data configuration: the same DAG on 1 h of logs, under results/smoke/.
+results: results/smoke
+experiment: pplc-smoke
+seed: 0
+data: plant
+simulate:
+  hours: 1
+  seed: 0
+plant: {}
+ingest:
+  max_interp_s: 30
+  min_segment_s: 60
+window: 7
+train_fraction: 0.8

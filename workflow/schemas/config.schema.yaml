@@ -1,0 +1,130 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: Configuration of a PPLC run (config.yaml). Unknown keys are rejected.
+type: object
+additionalProperties: false
+$defs:
+  channel:
+    type: string
+    minLength: 1
+properties:
+  results:
+    type: string
+    minLength: 1
+    default: results
+    description: Output root; every stage writes under it, MLflow's sqlite store too.
+  experiment:
+    type: string
+    minLength: 1
+    default: pplc
+    description: MLflow experiment name.
+  seed:
+    type: integer
+    minimum: 0
+    default: 0
+    description: Seed of every learning stage.
+  data:
+    description: >-
+      `plant` simulates logs with the embedded dredger; a mapping names a
+      user's log file and the roles of its channels.
+    default: plant
+    oneOf:
+      - type: string
+        enum: [plant]
+      - type: object
+        additionalProperties: false
+        required: [path, timestamp, target, action, safety]
+        properties:
+          path:
+            type: string
+            minLength: 1
+            description: CSV or Parquet file of monitoring logs.
+          timestamp: {$ref: "#/$defs/channel"}
+          target:
+            $ref: "#/$defs/channel"
+            description: Slurry concentration channel (the target).
+          action:
+            $ref: "#/$defs/channel"
+            description: Swing-speed channel (the action).
+          channels:
+            type: string
+            description: Optional channel table CSV (name, unit, alarm_low, alarm_high, ...).
+          safety:
+            type: object
+            additionalProperties: false
+            required: [density, cutter_current, pump_current, vacuum, velocity]
+            properties:
+              density: {$ref: "#/$defs/channel"}
+              cutter_current: {$ref: "#/$defs/channel"}
+              pump_current: {$ref: "#/$defs/channel"}
+              vacuum: {$ref: "#/$defs/channel"}
+              velocity: {$ref: "#/$defs/channel"}
+  simulate:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      hours:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 240
+        default: 12
+        description: Length of the simulated logs in hours (1 Hz).
+      seed:
+        type: integer
+        minimum: 0
+        default: 0
+        description: Seed of the plant (soil fields, operator, sensors).
+  plant:
+    $ref: plant.schema.yaml
+  ingest:
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      max_interp_s:
+        type: integer
+        minimum: 0
+        maximum: 3600
+        default: 30
+        description: NaN gaps up to this many seconds are interpolated; longer ones cut the series.
+      min_segment_s:
+        type: integer
+        minimum: 1
+        default: 120
+        description: Segments shorter than this after cutting are dropped.
+      hampel_half_window:
+        type: integer
+        minimum: 1
+        maximum: 600
+        default: 5
+        description: Half window (samples) of the Hampel spike filter.
+      hampel_n_sigma:
+        type: number
+        exclusiveMinimum: 0
+        default: 5.0
+        description: A sample further than this many robust sigmas from the rolling median is a spike.
+      stuck_run_s:
+        type: integer
+        minimum: 2
+        default: 120
+        description: >-
+          A run of identical values this long in a channel that otherwise changes
+          most seconds is a stuck sensor; it is masked and repaired like a gap.
+      max_nan_fraction:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.2
+        description: Non-role channels with more missing values than this are dropped.
+  window:
+    type: integer
+    minimum: 1
+    maximum: 600
+    default: 7
+    description: History length (rows) of the dynamics model's input (source Fig. 5).
+  train_fraction:
+    type: number
+    exclusiveMinimum: 0
+    exclusiveMaximum: 1
+    default: 0.8
+    description: Chronological split; the first share of rows trains, the rest is held out.
