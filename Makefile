@@ -23,14 +23,15 @@ $(STAMP): environment.txt scripts/install_minepy.sh pyproject.toml
 	step "building minepy from its sdist"; \
 	bash scripts/install_minepy.sh $(VENV) || fail "minepy build"; \
 	step "installing the pplc package (editable)"; \
-	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . >/dev/null || fail "pip install -e ."; \
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . >$(VENV)/pip-editable.log 2>&1 \
+	  || { cat $(VENV)/pip-editable.log; fail "pip install -e ."; }; \
 	$(PY) -c "import torch, minepy, mlflow, snakemake, pplc" || fail "import check"; \
 	touch $(STAMP); step "done"
 
 reproduce: setup
 	$(VENV)/bin/snakemake --cores $(CORES)
 
-test: setup
+test: lint
 	$(VENV)/bin/pytest -q
 
 lint: setup

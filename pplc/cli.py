@@ -26,7 +26,9 @@ def _log(msg: str) -> None:
 
 def _add_tracking(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("MLflow tracking (set by the workflow)")
-    g.add_argument("--track", metavar="RESULTS", help="log a child run to the MLflow store of this results root")
+    g.add_argument(
+        "--track", metavar="RESULTS", help="log a child run to the MLflow store of this results root"
+    )
     g.add_argument("--experiment", default="pplc")
     g.add_argument("--rule", help="rule name (tag)")
     g.add_argument("--wildcards", default="", help="k=v,k=v (tag)")
@@ -87,7 +89,9 @@ def cmd_ingest(args) -> dict:
     from pplc.ingest import IngestParams, Roles, ingest, min_rows_for, roles_from_table
 
     if args.target and args.action:
-        safety = {k: getattr(args, k) for k in ("density", "cutter_current", "pump_current", "vacuum", "velocity")}
+        safety = {
+            k: getattr(args, k) for k in ("density", "cutter_current", "pump_current", "vacuum", "velocity")
+        }
         roles = Roles(
             timestamp=args.timestamp,
             target=args.target,

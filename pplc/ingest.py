@@ -80,7 +80,7 @@ class IngestParams:
 
 def min_rows_for(window: int, train_fraction: float) -> int:
     """Rows needed so that both the training and the held-out part hold a window and its successor."""
-    return int(math.ceil((window + 1) / min(train_fraction, 1.0 - train_fraction)))
+    return int(math.ceil(round((window + 1) / min(train_fraction, 1.0 - train_fraction), 9)))
 
 
 # ---------------------------------------------------------------------------
@@ -101,7 +101,9 @@ def read_table(path) -> pd.DataFrame:
         try:
             return pd.read_parquet(path)
         except Exception as exc:
-            raise UserInputError(f"not a readable Parquet file ({exc.__class__.__name__})", file=path) from None
+            raise UserInputError(
+                f"not a readable Parquet file ({exc.__class__.__name__})", file=path
+            ) from None
     if path.suffix.lower() not in (".csv", ".txt", ".tsv", ""):
         raise UserInputError(f"not a CSV or Parquet file (suffix '{path.suffix}')", file=path)
     try:
@@ -141,7 +143,9 @@ def parse_timestamps(raw: pd.Series, path, column: str) -> pd.Series:
     bad = ts.isna().to_numpy()
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise UserInputError(f"unparseable timestamp '{raw.iloc[row]}'", file=path, column=column, row=row + 1)
+        raise UserInputError(
+            f"unparseable timestamp '{raw.iloc[row]}'", file=path, column=column, row=row + 1
+        )
     if getattr(ts.dt, "tz", None) is not None:
         ts = ts.dt.tz_convert("UTC").dt.tz_localize(None)
     ns = ts.to_numpy(dtype="datetime64[ns]").astype(np.int64)
@@ -180,7 +184,9 @@ def to_numeric_frame(df: pd.DataFrame, roles: Roles, path) -> tuple[pd.DataFrame
         if bad.any():
             if num.notna().any() or col in roles.columns():
                 row = int(np.flatnonzero(bad)[0])
-                raise UserInputError(f"text '{s.iloc[row]}' in a numeric column", file=path, column=col, row=row + 1)
+                raise UserInputError(
+                    f"text '{s.iloc[row]}' in a numeric column", file=path, column=col, row=row + 1
+                )
             dropped[str(col)] = "not numeric"
             continue
         out[col] = num.astype(float).to_numpy()
@@ -212,7 +218,8 @@ def hampel(x: pd.Series, half_window: int, n_sigma: float) -> tuple[pd.Series, i
     w = 2 * half_window + 1
     med = x.rolling(w, center=True, min_periods=half_window + 1).median()
     mad = (x - med).abs().rolling(w, center=True, min_periods=half_window + 1).median()
-    step = np.nanmedian(np.abs(np.diff(x.to_numpy())))
+    valid = x.dropna().to_numpy()
+    step = np.median(np.abs(np.diff(valid))) if len(valid) > 1 else 0.0
     floor = 1.4826 * step if np.isfinite(step) and step > 0 else np.finfo(float).tiny
     sigma = np.maximum(1.4826 * mad, floor)
     spikes = ((x - med).abs() > n_sigma * sigma) & x.notna() & med.notna()
@@ -286,7 +293,13 @@ def _channel_table(table_path, kept: list[str], roles: Roles) -> pd.DataFrame:
             table[col] = np.nan if col.startswith("alarm") else ""
     concern_of = {v: k for k, v in roles.safety.items()}
     table["role"] = [
-        "target" if n == roles.target else "action" if n == roles.action else "safety" if n in concern_of else ""
+        "target"
+        if n == roles.target
+        else "action"
+        if n == roles.action
+        else "safety"
+        if n in concern_of
+        else ""
         for n in table["name"]
     ]
     table["concern"] = [concern_of.get(n, "") for n in table["name"]]
@@ -307,7 +320,9 @@ def roles_from_table(table_path) -> Roles:
     def only(r):
         names = list(role.index[role == r])
         if len(names) != 1:
-            raise UserInputError(f"expected exactly one channel with role '{r}', found {len(names)}", file=table_path)
+            raise UserInputError(
+                f"expected exactly one channel with role '{r}', found {len(names)}", file=table_path
+            )
         return names[0]
 
     safety = {}
@@ -336,7 +351,9 @@ def ingest(
     _require_column(df, roles.timestamp, "timestamp", path)
     for concern in roles.safety:
         if concern not in SAFETY_CONCERNS:
-            raise UserInputError(f"unknown safety concern '{concern}' (expected one of {list(SAFETY_CONCERNS)})")
+            raise UserInputError(
+                f"unknown safety concern '{concern}' (expected one of {list(SAFETY_CONCERNS)})"
+            )
     for name, role in [(roles.target, "target"), (roles.action, "action")] + [
         (c, f"safety ({k})") for k, c in roles.safety.items()
     ]:
@@ -393,9 +410,7 @@ def ingest(
     segments = []
     for k, (s, n) in enumerate(zip(starts[keep_runs], lengths[keep_runs])):
         segment[s : s + n] = k
-        segments.append(
-            {"segment": k, "start": str(t0 + pd.Timedelta(seconds=int(grid[s]))), "rows": int(n)}
-        )
+        segments.append({"segment": k, "start": str(t0 + pd.Timedelta(seconds=int(grid[s]))), "rows": int(n)})
     keep = segment >= 0
     rows_out = int(keep.sum())
     if rows_out < p.min_rows:

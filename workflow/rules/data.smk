@@ -33,7 +33,11 @@ def ingest_inputs(wildcards):
 
 def ingest_roles(wildcards, input):
     """Role options: from the channel table for the plant, from the config for user data."""
-    args = f"--channels {shlex.quote(input.channels)} " if "channels" in input.keys() else ""
+    args = (
+        f"--channels {shlex.quote(input.channels)} "
+        if "channels" in input.keys()
+        else ""
+    )
     if USE_PLANT:
         return args
     d = config["data"]

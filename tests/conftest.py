@@ -1,0 +1,68 @@
+"""Shared fixtures: small synthetic monitoring logs and a CLI runner."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+ROLE_ARGS = [
+    "--timestamp", "time",
+    "--target", "cv_pct",
+    "--action", "swing_m_min",
+    "--density", "density_t_m3",
+    "--cutter-current", "cutter_a",
+    "--pump-current", "pump_a",
+    "--vacuum", "vacuum_kpa",
+    "--velocity", "velocity_m_s",
+]  # fmt: skip
+
+
+def synthetic_logs(n: int = 600, seed: int = 0, dt_s: float = 1.0) -> pd.DataFrame:
+    """A small log with the role channels, a few unrelated ones, noise, at ``dt_s`` seconds."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * dt_s
+    swing = 10 + 3 * np.sin(2 * np.pi * t / 90) + rng.normal(0, 0.2, n)
+    cv = 12 + 0.8 * np.roll(swing, 15) + rng.normal(0, 0.3, n)
+    df = pd.DataFrame(
+        {
+            "time": pd.Timestamp("2024-05-01 06:00:00") + pd.to_timedelta(t, unit="s"),
+            "cv_pct": cv,
+            "swing_m_min": swing,
+            "density_t_m3": 1.025 + cv / 100 * 1.625 + rng.normal(0, 0.005, n),
+            "cutter_a": 90 + 4 * swing + rng.normal(0, 2, n),
+            "pump_a": 140 + 0.8 * cv + rng.normal(0, 1, n),
+            "vacuum_kpa": 40 + 0.6 * cv + rng.normal(0, 0.5, n),
+            "velocity_m_s": 5.4 - 0.02 * cv + rng.normal(0, 0.02, n),
+            "air_temp_degc": 15 + np.cumsum(rng.normal(0, 0.01, n)),
+            "pump_running_flag": np.ones(n),
+            "gear_mode": (t // 120 % 3).astype(float),
+        }
+    )
+    return df
+
+
+@pytest.fixture
+def logs_df() -> pd.DataFrame:
+    return synthetic_logs()
+
+
+def run_pplc(*args, cwd=ROOT, env=None, timeout=300) -> subprocess.CompletedProcess:
+    """Run ``python -m pplc ARGS`` as a subprocess, as a user would."""
+    full_env = {**os.environ, **(env or {})}
+    full_env.pop("MLFLOW_RUN_ID", None)
+    return subprocess.run(
+        [sys.executable, "-m", "pplc", *map(str, args)],
+        cwd=cwd,
+        env=full_env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
