@@ -36,3 +36,13 @@ ingest:
 
 window: 7
 train_fraction: 0.8
+
+screen:
+  pearson_threshold: 0.25
+  mic_threshold: 0.25
+  mic_alpha: 0.6
+  mic_c: 15
+  mic_backend: pplc
+  threads: 2
+
+sdae: {}

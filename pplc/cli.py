@@ -112,6 +112,42 @@ def cmd_ingest(args) -> dict:
     return ingest(args.logs, args.outdir, roles, params, channels_path=args.channels, log=_log)
 
 
+def _stage_params(args, fields) -> dict:
+    """--params JSON restricted to known keys (the config schema checks them first)."""
+    raw = _params(args.params)
+    unknown = set(raw) - set(fields)
+    if unknown:
+        raise UserInputError(f"unknown {args.command} parameter '{sorted(unknown)[0]}'")
+    return raw
+
+
+def cmd_screen(args) -> dict:
+    from pplc.screen import run_screen
+
+    fields = ("pearson_threshold", "mic_threshold", "mic_alpha", "mic_c", "mic_backend", "threads")
+    params = _stage_params(args, fields)
+    params["threads"] = args.threads or params.get("threads", 1)
+    return run_screen(args.clean, args.outdir, train_fraction=args.train_fraction, log=_log, **params)
+
+
+def cmd_sdae(args) -> dict:
+    from pplc.sdae import run_sdae
+
+    params = _params(args.params)
+    threads = args.threads or params.pop("threads", 1)
+    params.pop("threads", None)
+    return run_sdae(
+        args.clean / "logs.parquet",
+        args.selected,
+        args.outdir,
+        params,
+        seed=args.seed,
+        threads=threads,
+        train_fraction=args.train_fraction,
+        log=_log,
+    )
+
+
 def cmd_track(args) -> dict:
     from pplc import tracking
 
@@ -156,6 +192,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="ingest parameters as JSON")
     _add_tracking(p)
     p.set_defaults(func=cmd_ingest)
+
+    p = sub.add_parser("screen", help="Pearson + MIC screening of channels (source §3.1.1, Fig. 10)")
+    p.add_argument("clean", type=Path, help="ingest's output folder (logs.parquet, report.json)")
+    p.add_argument("outdir", type=Path)
+    p.add_argument("--train-fraction", type=float, default=0.8)
+    p.add_argument("--threads", type=int, default=0, help="cores for MIC (default: from --params, else 1)")
+    p.add_argument("--params", help="screen parameters as JSON")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_screen)
+
+    p = sub.add_parser("sdae", help="stacked denoising autoencoder to 7 codes (source §3.1.2, Table 1)")
+    p.add_argument("clean", type=Path, help="ingest's output folder")
+    p.add_argument("selected", type=Path, help="screen's selected.json")
+    p.add_argument("outdir", type=Path)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--train-fraction", type=float, default=0.8)
+    p.add_argument("--threads", type=int, default=0)
+    p.add_argument("--params", help="SDAE hyper-parameters as JSON")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_sdae)
 
     p = sub.add_parser("track", help="start or end the workflow's parent MLflow run")
     p.add_argument("action", choices=["start", "end", "fail"])

@@ -12,3 +12,8 @@ ingest:
   min_segment_s: 60
 window: 7
 train_fraction: 0.8
+screen:
+  threads: 2
+sdae:
+  pretrain_epochs: 2
+  finetune_epochs: 5

@@ -46,7 +46,11 @@ def track(rule, wildcards=None):
 
 
 def all_targets():
-    targets = [out("clean/logs.parquet"), out("clean/report.json")]
+    targets = [
+        out("clean/report.json"),
+        out("screen/fig10.png"),
+        out("sdae/metrics.json"),
+    ]
     if USE_PLANT:
         targets += [out("raw/fig9.png")]
     return targets

@@ -128,3 +128,98 @@ properties:
     exclusiveMaximum: 1
     default: 0.8
     description: Chronological split; the first share of rows trains, the rest is held out.
+  screen:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Pearson + MIC screening of channels against the target (source §3.1.1).
+    properties:
+      pearson_threshold:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.25
+        description: Keep a channel when |Pearson r| (eq. 2) reaches this.
+      mic_threshold:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.25
+        description: Keep a channel when its MIC (eq. 4) reaches this.
+      mic_alpha:
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 0.6
+        description: Grid bound B = n^alpha (source setting 0.6).
+      mic_c:
+        type: integer
+        minimum: 1
+        default: 15
+        description: Clumps factor c of ApproxMaxMI (source setting 15).
+      mic_backend:
+        type: string
+        enum: [pplc, minepy]
+        default: pplc
+        description: pplc.mic (exact, faster) or the minepy reference.
+      threads:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Cores the MIC computation uses.
+  sdae:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Stacked denoising autoencoder (source §3.1.2, Table 1).
+    properties:
+      hidden:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        default: [64, 32]
+        description: Widths of the hidden layers of the encoder (mirrored in the decoder).
+      code_dim:
+        type: integer
+        minimum: 1
+        default: 7
+        description: Size of the code (the feature vector; 7 in the source).
+      noise_std:
+        type: number
+        minimum: 0
+        default: 0.1
+        description: Gaussian corruption (standardised units) of the denoising training.
+      mask_fraction:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.1
+        description: Share of inputs zeroed (masking corruption) in the denoising training.
+      pretrain_epochs:
+        type: integer
+        minimum: 0
+        default: 10
+        description: Epochs of greedy layer-wise pre-training per layer.
+      finetune_epochs:
+        type: integer
+        minimum: 1
+        default: 60
+        description: Epochs of end-to-end fine-tuning.
+      batch_size:
+        type: integer
+        minimum: 1
+        default: 256
+      lr:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.001
+        description: Adam learning rate.
+      weight_decay:
+        type: number
+        minimum: 0
+        default: 0.0
+      threads:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Torch threads.

@@ -1,0 +1,230 @@
+"""Screen: keep the channels related to slurry concentration (source §3.1.1, eq. 2-4, Fig. 10).
+
+For every numeric channel except the target and the action, on the training
+part of the clean logs (first ``train_fraction`` of rows, chronologically):
+
+- eq. 2, Pearson's coefficient ``r = cov(x, y) / (σ_x σ_y)``;
+- eq. 3-4, the Maximal Information Coefficient at the source's setting
+  (minepy's ``mic_approx``, ``B = n^alpha`` with alpha 0.6, ``c = 15``),
+  computed by :mod:`pplc.mic` (exact, faster) or by minepy itself.
+
+A channel is kept when ``|r| ≥ pearson_threshold`` or ``MIC ≥ mic_threshold``.
+The five safety channels are kept whatever their scores, because the reward
+(source §4.3) decodes them from the codes; ``selected.json`` says which were
+kept only for that reason. The action is never part of the state: it is the
+controller's input and is carried alongside.
+
+MIC is the expensive part, so it runs over the rule's threads and each
+channel's value is cached under ``screen/cache/`` keyed by a hash of the data
+and the settings: an interrupted run resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pplc.io import read_json, save_figure, write_csv, write_json
+
+META_COLUMNS = ("timestamp", "segment")
+
+
+def pearson(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Eq. 2 for every column of ``X`` against ``y`` (0 for a constant column)."""
+    Xc = X - X.mean(axis=0)
+    yc = y - y.mean()
+    num = Xc.T @ yc
+    den = np.sqrt((Xc**2).sum(axis=0) * (yc**2).sum())
+    return np.divide(num, den, out=np.zeros(X.shape[1]), where=den > 0)
+
+
+def _minepy_mic(args) -> float:
+    x, y, alpha, c = args
+    from minepy import MINE
+
+    m = MINE(alpha=alpha, c=c, est="mic_approx")
+    m.compute_score(x, y)
+    return float(m.mic())
+
+
+def _cache_key(x: np.ndarray, y: np.ndarray, alpha: float, c: int) -> str:
+    h = hashlib.sha256()
+    h.update(np.ascontiguousarray(x, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(y, dtype=np.float64).tobytes())
+    h.update(f"{alpha}:{c}".encode())
+    return h.hexdigest()[:20]
+
+
+def mic_scores(
+    X: np.ndarray,
+    y: np.ndarray,
+    names: list[str],
+    *,
+    alpha: float = 0.6,
+    c: int = 15,
+    backend: str = "pplc",
+    threads: int = 1,
+    cache_dir=None,
+    log=print,
+) -> np.ndarray:
+    """MIC (eq. 4) of every column of ``X`` with ``y``, cached per channel, with progress lines.
+
+    Both backends give the same values; ``pplc`` is the faster one.
+    """
+    cache = Path(cache_dir) if cache_dir else None
+    if cache:
+        cache.mkdir(parents=True, exist_ok=True)
+    out = np.full(X.shape[1], np.nan)
+    keys = [_cache_key(X[:, j], y, alpha, c) for j in range(X.shape[1])]
+    todo = []
+    for j, key in enumerate(keys):
+        f = cache / f"{key}.json" if cache else None
+        if f and f.exists():
+            out[j] = read_json(f)["mic"]
+        else:
+            todo.append(j)
+    if len(todo) < X.shape[1]:
+        log(f"screen: {X.shape[1] - len(todo)} MIC values from the cache, {len(todo)} to compute")
+    start = time.perf_counter()
+
+    def done(j, value, k):
+        out[j] = value
+        if cache:
+            write_json(cache / f"{keys[j]}.json", {"channel": names[j], "mic": value, "backend": backend})
+        rate = (time.perf_counter() - start) / k
+        log(f"screen: MIC {k}/{len(todo)} {names[j]} = {value:.4f} ({rate:.1f} s per channel)")
+
+    if backend == "minepy":
+        with ProcessPoolExecutor(max_workers=max(1, threads)) as pool:
+            jobs = ((X[:, j], y, alpha, c) for j in todo)
+            for k, (j, value) in enumerate(zip(todo, pool.map(_minepy_mic, jobs)), start=1):
+                done(j, value, k)
+    elif backend == "pplc":
+        from pplc.mic import mic_many
+
+        chunk = max(1, threads) * 2
+        for s in range(0, len(todo), chunk):
+            cols = todo[s : s + chunk]
+            values = mic_many(X[:, cols], y, alpha=alpha, c=c, n_jobs=threads)
+            for k, (j, value) in enumerate(zip(cols, values), start=s + 1):
+                done(j, float(value), k)
+    else:
+        raise ValueError(f"unknown MIC backend '{backend}' (pplc or minepy)")
+    return out
+
+
+def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: float):
+    """Fig. 10: |Pearson| and MIC of every channel with the slurry concentration, thresholds drawn."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = scores.assign(best=np.maximum(scores["pearson"].abs(), scores["mic"]))
+    s = s.sort_values("best", ascending=False).reset_index(drop=True)
+    n = len(s)
+    fig, axes = plt.subplots(2, 1, figsize=(max(8, 0.13 * n + 2), 7.5), sharex=True)
+    x = np.arange(n)
+    colors = np.where(s["kept"], "tab:blue", "lightgray")
+    for ax, col, thr, label in (
+        (axes[0], "pearson", pearson_threshold, "|Pearson r| (eq. 2)"),
+        (axes[1], "mic", mic_threshold, "MIC (eq. 4)"),
+    ):
+        ax.bar(x, s[col].abs(), color=colors, width=0.8)
+        ax.axhline(thr, color="tab:red", lw=1, ls="--", label=f"threshold {thr:g}")
+        ax.set_ylabel(label)
+        ax.set_ylim(0, 1.02)
+        ax.legend(loc="upper right")
+        ax.grid(axis="y", alpha=0.3)
+    axes[1].set_xticks(x)
+    axes[1].set_xticklabels(s["channel"], rotation=90, fontsize=6)
+    axes[0].set_title(
+        f"Correlation with the slurry concentration: {int(s['kept'].sum())} of {n} channels kept "
+        "(blue: kept, grey: rejected)"
+    )
+    fig.tight_layout()
+    return fig
+
+
+def run_screen(
+    clean_dir,
+    outdir,
+    *,
+    pearson_threshold: float = 0.25,
+    mic_threshold: float = 0.25,
+    mic_alpha: float = 0.6,
+    mic_c: int = 15,
+    mic_backend: str = "pplc",
+    train_fraction: float = 0.8,
+    threads: int = 1,
+    log=print,
+) -> dict:
+    """Score and select channels from ``clean_dir`` (ingest's output) into ``outdir``."""
+    clean_dir, outdir = Path(clean_dir), Path(outdir)
+    logs = pd.read_parquet(clean_dir / "logs.parquet")
+    roles = read_json(clean_dir / "report.json")["roles"]
+    target, action = roles["target"], roles["action"]
+    safety = [c for c in roles["safety"].values() if c in logs.columns]
+    candidates = [c for c in logs.columns if c not in (*META_COLUMNS, target, action)]
+    n_train = int(len(logs) * train_fraction)
+    train = logs.iloc[:n_train]
+    X = train[candidates].to_numpy(dtype=np.float64)
+    y = train[target].to_numpy(dtype=np.float64)
+    log(f"screen: {len(candidates)} candidate channels, {n_train} training rows, MIC backend {mic_backend}")
+
+    r = pearson(X, y)
+    m = mic_scores(
+        X,
+        y,
+        candidates,
+        alpha=mic_alpha,
+        c=mic_c,
+        backend=mic_backend,
+        threads=threads,
+        cache_dir=outdir / "cache",
+        log=log,
+    )
+    passed = (np.abs(r) >= pearson_threshold) | (m >= mic_threshold)
+    scores = pd.DataFrame({"channel": candidates, "pearson": r, "mic": m, "kept": passed})
+    forced = [c for c in safety if not scores.loc[scores["channel"] == c, "kept"].any()]
+    scores.loc[scores["channel"].isin(forced), "kept"] = True
+    scores = scores.sort_values("mic", ascending=False).reset_index(drop=True)
+    kept = list(scores.loc[scores["kept"], "channel"])
+    selected = {
+        "target": target,
+        "action": action,
+        "channels": [target, *kept],
+        "safety": roles["safety"],
+        "kept_for_safety_only": forced,
+        "n_candidates": len(candidates),
+        "n_kept": len(kept),
+        "n_train": n_train,
+        "thresholds": {"pearson": pearson_threshold, "mic": mic_threshold},
+        "mic": {"alpha": mic_alpha, "c": mic_c, "est": "mic_approx", "backend": mic_backend},
+    }
+    write_csv(outdir / "scores.csv", scores)
+    write_json(outdir / "selected.json", selected)
+    save_figure(outdir / "fig10.png", plot_fig10(scores, pearson_threshold, mic_threshold))
+    log(f"screen: kept {len(kept)} of {len(candidates)} channels ({len(forced)} only as safety channels)")
+    return {
+        "metrics": {
+            "n_candidates": len(candidates),
+            "n_kept": len(kept),
+            "n_kept_for_safety_only": len(forced),
+        },
+        "params": {
+            "pearson_threshold": pearson_threshold,
+            "mic_threshold": mic_threshold,
+            "mic_alpha": mic_alpha,
+            "mic_c": mic_c,
+            "mic_backend": mic_backend,
+            "selected": json.dumps(kept),
+        },
+        "artifacts": [outdir / "scores.csv", outdir / "selected.json", outdir / "fig10.png"],
+    }

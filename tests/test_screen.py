@@ -1,0 +1,73 @@
+"""Screen: Pearson (eq. 2) and MIC (eq. 4, minepy's values), thresholds, cache, Fig. 10."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import ROLE_ARGS, synthetic_logs
+from minepy import MINE
+
+from pplc.cli import main
+from pplc.screen import mic_scores, pearson, run_screen
+
+
+@pytest.fixture(scope="module")
+def clean_dir(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("screen")
+    df = synthetic_logs(n=800, seed=3)
+    rng = np.random.default_rng(5)
+    df["unrelated_noise"] = rng.normal(size=len(df))
+    df["cv_squared_like"] = (df["cv_pct"] - df["cv_pct"].mean()) ** 2 + rng.normal(0, 0.1, len(df))
+    df.to_csv(tmp / "logs.csv", index=False)
+    assert main(["ingest", str(tmp / "logs.csv"), str(tmp / "clean"), *ROLE_ARGS]) == 0
+    return tmp / "clean"
+
+
+def test_pearson_matches_numpy():
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(300, 4))
+    y = X[:, 0] * 2 + rng.normal(size=300)
+    X[:, 3] = 1.0
+    r = pearson(X, y)
+    for j in range(3):
+        assert r[j] == pytest.approx(np.corrcoef(X[:, j], y)[0, 1])
+    assert r[3] == 0.0
+
+
+def test_mic_equals_minepy_and_resumes_from_cache(tmp_path):
+    rng = np.random.default_rng(1)
+    y = rng.normal(size=400)
+    X = np.column_stack([np.sin(3 * y) + 0.1 * rng.normal(size=400), rng.normal(size=400)])
+    lines = []
+    values = mic_scores(X, y, ["a", "b"], backend="minepy", threads=2, cache_dir=tmp_path, log=lines.append)
+    for j in range(2):
+        m = MINE(alpha=0.6, c=15, est="mic_approx")
+        m.compute_score(X[:, j], y)
+        assert values[j] == pytest.approx(m.mic(), abs=1e-12)
+    assert values[0] > 0.5 > values[1]
+    assert sum("MIC" in line for line in lines) == 2
+    lines.clear()
+    again = mic_scores(X, y, ["a", "b"], backend="minepy", cache_dir=tmp_path, log=lines.append)
+    np.testing.assert_array_equal(values, again)
+    assert "2 MIC values from the cache, 0 to compute" in lines[0]
+
+
+def test_run_screen_selects_related_channels_and_keeps_safety(clean_dir, tmp_path):
+    out = tmp_path / "screen"
+    res = run_screen(
+        clean_dir, out, mic_backend="minepy", threads=2, pearson_threshold=0.5, mic_threshold=0.5
+    )
+    scores = pd.read_csv(out / "scores.csv")
+    sel = json.loads((out / "selected.json").read_text())
+    kept = set(scores.loc[scores["kept"], "channel"])
+    assert "unrelated_noise" not in kept and "air_temp_degc" not in kept
+    assert "density_t_m3" in kept  # strongly, linearly related
+    assert "cv_squared_like" in kept  # related, but not linearly: found by MIC
+    row = scores.set_index("channel").loc["cv_squared_like"]
+    assert abs(row["pearson"]) < 0.5 <= row["mic"]
+    assert sel["channels"][0] == "cv_pct" and "swing_m_min" not in sel["channels"]
+    assert set(sel["safety"].values()) <= set(sel["channels"])  # safety channels always kept
+    assert "swing_m_min" not in set(scores["channel"])
+    assert res["metrics"]["n_kept"] == len(kept)
+    assert (out / "fig10.png").stat().st_size > 10_000
