@@ -232,6 +232,9 @@ def main(argv=None) -> int:
     except UserInputError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USER_ERROR
+    except FileNotFoundError as exc:  # an input path that does not exist
+        print(f"error: {exc.filename or exc}: file not found", file=sys.stderr)
+        return EXIT_USER_ERROR
     except KeyboardInterrupt:
         print("error: interrupted", file=sys.stderr)
         return 130
