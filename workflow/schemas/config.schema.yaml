@@ -193,7 +193,7 @@ properties:
         type: number
         minimum: 0
         maximum: 1
-        default: 0.1
+        default: 0.05
         description: Share of inputs zeroed (masking corruption) in the denoising training.
       pretrain_epochs:
         type: integer
@@ -203,7 +203,7 @@ properties:
       finetune_epochs:
         type: integer
         minimum: 1
-        default: 60
+        default: 100
         description: Epochs of end-to-end fine-tuning.
       batch_size:
         type: integer
@@ -212,12 +212,12 @@ properties:
       lr:
         type: number
         exclusiveMinimum: 0
-        default: 0.001
+        default: 0.003
         description: Adam learning rate.
       weight_decay:
         type: number
         minimum: 0
-        default: 0.0
+        default: 1.0e-6
       threads:
         type: integer
         minimum: 1

@@ -1,0 +1,279 @@
+"""Tests of pplc.sdae (source §3.1.2, Table 1) on small synthetic dredging logs."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from scipy.signal import lfilter
+
+from pplc.metrics import regression_metrics
+from pplc.sdae import SDAE, run_sdae
+
+TARGET, ACTION = "slurry_cv_pct", "swing_speed_setpoint_m_min"
+
+
+# --------------------------------------------------------------------------- #
+# synthetic logs: a few smooth latent processes through nonlinear maps + noise
+# --------------------------------------------------------------------------- #
+def _lag(x, tau):
+    """First-order lag with time constant tau (samples), started at x[0]."""
+    a = np.exp(-1.0 / tau)
+    y, _ = lfilter([1 - a], [1, -a], x, zi=[a * x[0]])
+    return y
+
+
+def _ou(rng, n, tau):
+    """Smooth unit-variance process: white noise through two first-order lags."""
+    z = _lag(_lag(rng.standard_normal(n), tau), tau)
+    return (z - z.mean()) / z.std()
+
+
+def synthetic_logs(n: int = 20_000, seed: int = 0) -> tuple[pd.DataFrame, dict]:
+    """Dredging-like 1 Hz logs: ~25 state channels, the target and the action.
+
+    Latent processes: geology (cutting energy), layer thickness, the operator's
+    swing speed (an oscillating loop, with stops for stepping), the mixture
+    concentration (lagged production) and the line-mean concentration (a slow
+    lag of it). Channels are nonlinear functions of them plus white noise; two
+    channels (wind, hull vibration) are nearly independent of all of it.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(n, dtype=float)
+    geology = _ou(rng, n, 600)  # specific cutting energy, standardised
+    layer = 1.4 + 0.3 * _ou(rng, n, 300)  # layer thickness [m]
+    # working / stopped for stepping: work 300-700 s, stop 60-180 s
+    on = np.zeros(n)
+    i = 0
+    while i < n:
+        w = int(rng.integers(300, 700))
+        on[i : i + w] = 1.0
+        i += w + int(rng.integers(60, 180))
+    on = _lag(on, 8)
+    period = 90 + 20 * _ou(rng, n, 2000)
+    phase = 2 * np.pi * np.cumsum(1 / period)
+    swing = on * np.clip(11 + 2.5 * np.sin(phase) + 1.5 * _ou(rng, n, 120) - 1.0 * geology, 2, 22)  # m/min
+    q_cut = swing * 1.5 * layer * 60 / 1.0  # in-situ production [m3/h] (v * step * h)
+    spill = 0.05 + 0.25 / (1 + np.exp(-(swing - 15) / 2))
+    cv = _lag(26 * np.tanh(0.6 * (1 - spill) * q_cut / 1500), 10)  # mixture Cv [%]
+    cv_line = _lag(cv, 300)  # line-mean concentration
+    velocity = 5.9 - 1.1 * np.tanh(cv_line / 14) - 0.015 * cv  # m/s
+    flow = velocity * np.pi * 0.65**2 / 4 * 3600
+    density = 1.025 + cv / 100 * 1.625
+    cutter_power = 250 + (300 + 120 * geology) * np.maximum(q_cut, 0) / 1200  # kW
+    wind = 6 + 2.5 * _ou(rng, n, 400)  # nearly independent
+
+    def noisy(x, rel):
+        return x + rel * np.std(x) * rng.standard_normal(n)
+
+    ch = {
+        TARGET: noisy(cv, 0.03),
+        "mixture_density_t_m3": noisy(density, 0.04),
+        "slurry_cw_pct": noisy(100 * cv / 100 * 2.65 / density, 0.03),
+        "flow_velocity_m_s": noisy(velocity, 0.04),
+        "flow_m3_h": noisy(flow, 0.04),
+        "suction_vacuum_kpa": noisy(28 + 1.1 * cv + 0.9 * velocity**2 - 0.1 * (velocity - 5) ** 3, 0.04),
+        "pump_current_a": noisy(100 + 0.9 * density * flow**1.5 / 5200, 0.04),
+        "pump_discharge_bar": noisy(4 + 2.6 * density * (velocity / 5) ** 2 + 0.4 * cv_line / 10, 0.04),
+        "engine_load_pct": noisy(40 + 30 * np.tanh(density * flow / 6000), 0.05),
+        "cutter_current_a": noisy(30 + cutter_power / 5, 0.05),
+        "cutter_power_kw": noisy(cutter_power, 0.04),
+        "cutter_torque_knm": noisy(cutter_power / (2 * np.pi * 30 / 60) / (1 + 0.05 * geology), 0.05),
+        "swing_winch_current_a": noisy(20 + 3 * swing * np.exp(0.3 * geology), 0.05),
+        "swing_winch_tension_kn": noisy(50 + 8 * swing * (1 + 0.4 * np.tanh(geology)) * layer, 0.05),
+        "production_m3_h": noisy(cv / 100 * flow, 0.04),
+        "production_solids_t_h": noisy(2.65 * cv / 100 * flow, 0.04),
+        "spillage_pct": noisy(100 * spill * on, 0.05),
+        "line_pressure_mid_bar": noisy(
+            2 + 1.4 * density * (velocity / 5) ** 2 * (1 + 0.5 * np.tanh(cv_line / 10)), 0.04
+        ),
+        "suction_pressure_bar": noisy(-0.01 * (28 + 1.1 * cv + 0.9 * velocity**2), 0.05),
+        "cutter_bearing_temp_degc": noisy(40 + 0.02 * _lag(cutter_power, 400), 0.05),
+        "generator_kw": noisy(300 + 0.8 * cutter_power + 20 * swing, 0.05),
+        "hydraulic_pressure_bar": noisy(120 + 4 * swing * np.exp(0.2 * geology), 0.05),
+        "ladder_winch_tension_kn": noisy(300 + 40 * np.tanh(geology) + 10 * layer, 0.06),
+        "wind_speed_m_s": noisy(wind, 0.3),
+        "hull_vibration_mm_s": noisy(1 + 0.2 * np.tanh(cutter_power / 600), 1.0),
+    }
+    df = pd.DataFrame(ch)
+    df.insert(0, "timestamp", pd.Timestamp("2024-05-01 06:00:00") + pd.to_timedelta(t, unit="s"))
+    df.insert(1, "segment", np.where(t < n // 3, 0, 1).astype("int64"))
+    df[ACTION] = np.round(swing + 0.2 * rng.standard_normal(n), 1)
+    selected = {"target": TARGET, "action": ACTION, "channels": list(ch)}
+    return df, selected
+
+
+@pytest.fixture(scope="module")
+def small():
+    return synthetic_logs(3000, seed=1)
+
+
+FAST = dict(hidden=(32, 16), code_dim=5, pretrain_epochs=3, finetune_epochs=25, batch_size=64, lr=3e-3)
+
+
+@pytest.fixture(scope="module")
+def fitted(small):
+    df, sel = small
+    return SDAE(**FAST, seed=3).fit(df[sel["channels"]].iloc[:2400], X_val=df[sel["channels"]].iloc[2400:])
+
+
+# --------------------------------------------------------------------------- #
+def test_shapes(fitted, small):
+    df, sel = small
+    X = df[sel["channels"]]
+    codes = fitted.encode(X)
+    assert codes.shape == (len(df), 5)
+    assert fitted.decode(codes).shape == X.shape
+    assert fitted.decode(codes[0]).shape == (X.shape[1],)
+    assert fitted.reconstruct(X.to_numpy()).shape == X.shape
+    # a DataFrame with its columns in another order is read by name
+    np.testing.assert_allclose(fitted.encode(X[X.columns[::-1]]), codes)
+    with pytest.raises(ValueError):
+        fitted.decode(np.zeros((3, 4)))
+    with pytest.raises(ValueError):
+        fitted.encode(X.to_numpy()[:, :-1])
+
+
+def test_same_seed_gives_identical_codes(small):
+    df, sel = small
+    X = df[sel["channels"]].iloc[:800]
+    kw = dict(FAST, pretrain_epochs=1, finetune_epochs=3)
+    a = SDAE(**kw, seed=11).fit(X).encode(X)
+    b = SDAE(**kw, seed=11).fit(X).encode(X)
+    c = SDAE(**kw, seed=12).fit(X).encode(X)
+    assert np.array_equal(a, b)
+    assert not np.allclose(a, c)
+
+
+def test_weights_only_round_trip(fitted, small, tmp_path):
+    df, sel = small
+    path = fitted.save(tmp_path / "model.pt")
+    raw = torch.load(path, weights_only=True)
+    assert {"state_dict", "mean", "std", "channels", "params"} <= set(raw)
+    assert raw["channels"] == sel["channels"]
+    loaded = SDAE.load(path)
+    codes = np.random.default_rng(0).standard_normal((64, 5))
+    assert np.array_equal(loaded.decode(codes), fitted.decode(codes))
+    assert np.array_equal(loaded.encode(df[sel["channels"]]), fitted.encode(df[sel["channels"]]))
+    assert loaded.get_params() == fitted.get_params()
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_beats_pca_on_nonlinear_data():
+    """Data on a 1-D curve (a helix) in 12 dimensions: one code suffices, one PCA axis does not."""
+    from sklearn.decomposition import PCA
+
+    rng = np.random.default_rng(0)
+    s = rng.uniform(-np.pi, np.pi, 3000)
+    X = np.column_stack([f(k * s) for k in (1, 2, 3) for f in (np.sin, np.cos)] * 2)
+    X = X + 0.02 * rng.standard_normal(X.shape)
+    Xtr, Xte = X[:2400], X[2400:]
+    model = SDAE(hidden=(32, 16), code_dim=2, pretrain_epochs=3, finetune_epochs=40, batch_size=64, seed=0)
+    sdae_r2 = regression_metrics(Xte, model.fit(Xtr).reconstruct(Xte))["r2"]
+    mu, sd = Xtr.mean(0), Xtr.std(0)
+    pca = PCA(2).fit((Xtr - mu) / sd)
+    pca_r2 = regression_metrics(Xte, pca.inverse_transform(pca.transform((Xte - mu) / sd)) * sd + mu)["r2"]
+    assert pca_r2 < 0.5
+    assert sdae_r2 > 0.9
+    assert sdae_r2 > pca_r2 + 0.3
+
+
+def test_greedy_pretraining_happens(fitted):
+    h = pd.DataFrame(fitted.history_)
+    phases = list(dict.fromkeys(h["phase"]))
+    assert phases == ["pretrain0", "pretrain1", "pretrain2", "finetune"]
+    for phase in phases:
+        loss = h.loc[h["phase"] == phase, "train_loss"].to_numpy()
+        assert len(loss) >= 3
+        assert loss[-1] < loss[0], phase
+    val = h.loc[h["phase"] == "finetune", "val_loss"].to_numpy()
+    assert np.all(np.isfinite(val)) and val[-1] < val[0]
+
+
+def test_scaler_uses_training_rows_only(small, tmp_path):
+    df, sel = small
+    kw = dict(FAST, pretrain_epochs=0, finetune_epochs=1)
+    a = SDAE(**kw).fit(df[sel["channels"]].iloc[:2400])
+    np.testing.assert_allclose(a.mean_, df[sel["channels"]].iloc[:2400].mean().to_numpy())
+
+    # through the stage: changing the held-out rows changes neither scaler nor weights
+    changed = df.copy()
+    test_rows = changed.index[int(len(df) * 0.8) :]
+    changed.loc[test_rows, sel["channels"]] *= 3.0
+    out = {}
+    for name, frame in {"orig": df, "changed": changed}.items():
+        d = tmp_path / name
+        d.mkdir()
+        frame.to_parquet(d / "logs.parquet")
+        (d / "selected.json").write_text(json.dumps(sel))
+        run_sdae(d / "logs.parquet", d / "selected.json", d / "out", kw, seed=0, log=lambda s: None)
+        out[name] = torch.load(d / "out" / "model.pt", weights_only=True)
+    assert torch.equal(out["orig"]["mean"], out["changed"]["mean"])
+    assert torch.equal(out["orig"]["std"], out["changed"]["std"])
+    for k, v in out["orig"]["state_dict"].items():
+        assert torch.equal(v, out["changed"]["state_dict"][k]), k
+
+
+def test_run_sdae_writes_the_contract(small, tmp_path):
+    df, sel = small
+    df = df.copy()
+    df.loc[100:104, "flow_m3_h"] = np.nan  # five bad rows: dropped, segment split there
+    df.to_parquet(tmp_path / "logs.parquet")
+    (tmp_path / "selected.json").write_text(json.dumps({**sel, "channels": [*sel["channels"], ACTION]}))
+    lines = []
+    params = {k: v for k, v in FAST.items()}
+    res = run_sdae(
+        tmp_path / "logs.parquet", tmp_path / "selected.json", tmp_path / "sdae", params, 0, log=lines.append
+    )
+    out = tmp_path / "sdae"
+    for f in ("model.pt", "codes.parquet", "metrics.json", "curve.csv", "reconstruction.png"):
+        assert (out / f).stat().st_size > 0
+        assert str(out / f) in res["artifacts"]
+    assert any("dropping 5" in s for s in lines)
+    assert any("finetune epoch" in s for s in lines)
+
+    codes = pd.read_parquet(out / "codes.parquet")
+    assert list(codes.columns) == ["timestamp", "segment", "split", *[f"code_{i}" for i in range(5)], ACTION]
+    assert len(codes) == len(df) - 5
+    assert codes["split"].iloc[0] == "train" and codes["split"].iloc[-1] == "test"
+    assert (codes["split"] == "train").sum() == int(0.8 * len(codes))
+    assert codes["segment"].nunique() == 3  # 2 ingest segments, one split by the dropped rows
+    assert codes[[f"code_{i}" for i in range(5)]].notna().all().all()
+
+    m = json.loads((out / "metrics.json").read_text())
+    for k in ("mae", "rmse", "r2", "evs"):
+        assert k in m and k in m["standardized"] and k in m["pca"] and k in m["train"]
+        assert set(m["physical"][TARGET]) == {"mae", "rmse", "r2", "evs"}
+    assert ACTION not in m["physical"] and len(m["physical"]) == len(sel["channels"])
+    assert (m["n_train"], m["n_test"], m["n_channels"], m["code_dim"]) == (
+        int(0.8 * len(codes)),
+        len(codes) - int(0.8 * len(codes)),
+        len(sel["channels"]),
+        5,
+    )
+    # even this tiny fit is far from useless; the mean R² is not asserted: over 600 held-out
+    # seconds the slow channels (bearing temperature, geology) barely vary and score R² < 0
+    assert m["physical"][TARGET]["r2"] > 0.9
+    assert np.median([v["r2"] for v in m["physical"].values()]) > 0.9
+
+    curve = pd.read_csv(out / "curve.csv")
+    assert list(curve.columns) == ["phase", "epoch", "train_loss", "val_loss"]
+    assert {"mae", "rmse", "r2", "evs", "pca_r2", "pca_evs", "train_r2", "target_r2"} <= set(res["metrics"])
+    assert all(isinstance(v, float) for v in res["metrics"].values())
+    assert len(res["curves"]["sdae_finetune_val_loss"]) == FAST["finetune_epochs"]
+    assert res["params"]["code_dim"] == 5
+
+    # the stage is deterministic: a rerun gives identical codes
+    run_sdae(
+        tmp_path / "logs.parquet", tmp_path / "selected.json", tmp_path / "again", params, 0, log=lines.append
+    )
+    again = pd.read_parquet(tmp_path / "again" / "codes.parquet")
+    pd.testing.assert_frame_equal(codes, again)
+
+
+def test_unknown_parameter_is_rejected(small, tmp_path):
+    with pytest.raises(KeyError, match="hiden"):
+        run_sdae(tmp_path / "x.parquet", tmp_path / "s.json", tmp_path, {"hiden": (8,)}, 0)
