@@ -46,3 +46,7 @@ screen:
   threads: 2
 
 sdae: {}
+
+som: {}
+
+reward: {}

@@ -148,6 +148,34 @@ def cmd_sdae(args) -> dict:
     )
 
 
+def cmd_som(args) -> dict:
+    from pplc.som import run_som
+
+    return run_som(
+        args.clean,
+        args.selected,
+        args.outdir,
+        _params(args.params),
+        seed=args.seed,
+        train_fraction=args.train_fraction,
+        log=_log,
+    )
+
+
+def cmd_reward(args) -> dict:
+    from pplc.reward import run_reward
+
+    return run_reward(
+        args.clean,
+        args.selected,
+        args.som,
+        args.outdir,
+        _params(args.params),
+        train_fraction=args.train_fraction,
+        log=_log,
+    )
+
+
 def cmd_track(args) -> dict:
     from pplc import tracking
 
@@ -212,6 +240,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="SDAE hyper-parameters as JSON")
     _add_tracking(p)
     p.set_defaults(func=cmd_sdae)
+
+    p = sub.add_parser("som", help="SOM indicator extraction, contribution degrees (source §4.3.1, Table 3)")
+    p.add_argument("clean", type=Path, help="ingest's output folder")
+    p.add_argument("selected", type=Path, help="screen's selected.json")
+    p.add_argument("outdir", type=Path)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--train-fraction", type=float, default=0.8)
+    p.add_argument("--params", help="SOM parameters as JSON")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_som)
+
+    p = sub.add_parser("reward", help="safety-aware reward spec and operator baseline (source §4.3.2)")
+    p.add_argument("clean", type=Path, help="ingest's output folder")
+    p.add_argument("selected", type=Path, help="screen's selected.json")
+    p.add_argument("som", type=Path, help="som's output folder")
+    p.add_argument("outdir", type=Path)
+    p.add_argument("--train-fraction", type=float, default=0.8)
+    p.add_argument("--params", help="reward parameters as JSON")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_reward)
 
     p = sub.add_parser("track", help="start or end the workflow's parent MLflow run")
     p.add_argument("action", choices=["start", "end", "fail"])

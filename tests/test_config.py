@@ -58,3 +58,11 @@ def test_config_hash_is_stable_and_sensitive():
     assert config_hash(a) == config_hash(b)
     b["seed"] = 1
     assert config_hash(a) != config_hash(b)
+
+
+def test_schema_defaults_match_the_stage_defaults():
+    from pplc import reward, som
+
+    config = validate_config({})
+    assert config["som"] == som.DEFAULT_PARAMS
+    assert config["reward"] == reward.DEFAULT_PARAMS

@@ -50,6 +50,8 @@ def all_targets():
         out("clean/report.json"),
         out("screen/fig10.png"),
         out("sdae/metrics.json"),
+        out("som/contributions.csv"),
+        out("reward/spec.json"),
     ]
     if USE_PLANT:
         targets += [out("raw/fig9.png")]

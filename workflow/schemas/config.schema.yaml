@@ -223,3 +223,35 @@ properties:
         minimum: 1
         default: 2
         description: Torch threads.
+  som:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: Self-organising map over the selected channels (source §4.3.1, eq. 11-13, Table 3).
+    properties:
+      rows: {type: integer, minimum: 2, default: 12, description: Grid height (nodes).}
+      cols: {type: integer, minimum: 2, default: 12, description: Grid width (nodes).}
+      sigma: {type: number, exclusiveMinimum: 0, default: 3.0, description: Initial Gaussian neighbourhood radius in nodes (eq. 12).}
+      learning_rate: {type: number, exclusiveMinimum: 0, default: 0.5, description: Initial learning rate (eq. 13).}
+      iterations: {type: integer, minimum: 1, default: 20000, description: Single-sample updates.}
+      decay_function:
+        type: string
+        enum: [asymptotic_decay, inverse_decay_to_zero, linear_decay_to_zero]
+        default: asymptotic_decay
+        description: MiniSom's decay of learning rate and radius.
+      normalization: {type: string, enum: [zscore, minmax], default: zscore, description: Per-channel scaling from training rows.}
+      max_rows: {type: integer, minimum: 10, default: 20000, description: Training rows used at most (seeded subsample).}
+      top_k: {type: integer, minimum: 1, default: 7, description: Channels shown in planes.png and logged as metrics.}
+  reward:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: The safety-aware reward (source §4.3.2, eq. 14-19).
+    properties:
+      confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95, description: Gaussian confidence level of the safety thresholds (never beyond the alarms).}
+      goal_quantile: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.9, description: Goal rows are safe rows with concentration at or above this quantile.}
+      min_goal_rows: {type: integer, minimum: 1, default: 10, description: Fewer safe goal rows than this fall back to all top rows.}
+      safety_weight: {type: number, minimum: 0, default: 1.0, description: Weight of the safety term.}
+      som_confirm_share: {type: number, minimum: 0, default: 1.0, description: The SOM confirms a channel whose contribution is at least this times the uniform share.}
+      rolling_s: {type: integer, minimum: 1, default: 60, description: Smoothing window (s) of the operator figure.}
+      episode_merge_s: {type: integer, minimum: 0, default: 10, description: Alarm runs fewer than this many seconds apart count as one episode.}

@@ -1,0 +1,249 @@
+"""Safety-aware reward (source §4.3.2, eq. 14-19): hand-computed branches, vectorisation, spec, stage."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+from test_som import ALARMS, FAST, SAFETY, TARGET, dredger_logs, write_clean_dir
+
+from pplc.channels import SAFETY_CONCERNS
+from pplc.reward import RewardSpec, gaussian_thresholds, gaussian_z, reward, reward_components, run_reward
+from pplc.som import run_som
+
+
+@pytest.fixture
+def spec() -> RewardSpec:
+    """Range 0-10 on every channel (ĥ = h / 10), goal 5, thresholds 8 (upper) and 2 (velocity, lower)."""
+    return RewardSpec(
+        channels=("rho", "i_cut", "i_pump", "vac", "vel"),
+        concerns=tuple(SAFETY_CONCERNS),
+        sides=tuple(SAFETY_CONCERNS.values()),
+        minimum=np.zeros(5),
+        maximum=np.full(5, 10.0),
+        goal=np.full(5, 5.0),
+        threshold=np.array([8.0, 8.0, 8.0, 8.0, 2.0]),
+        alarm=np.array([9.5, 9.5, 9.5, 9.5, np.nan]),
+    )
+
+
+def _goal_plus(**kw) -> np.ndarray:
+    h = np.full(5, 5.0)
+    for i, name in enumerate(("rho", "i_cut", "i_pump", "vac", "vel")):
+        h[i] += kw.get(name, 0.0)
+    return h
+
+
+def test_tendency_closer_is_zero_farther_is_minus_the_increase(spec):
+    closer = reward_components(_goal_plus(rho=2), _goal_plus(rho=1), spec)
+    assert closer["distance_prev"] == pytest.approx(0.2)
+    assert closer["distance_next"] == pytest.approx(0.1)
+    assert closer["tendency"] == 0.0 and closer["safety"] == 0.0 and closer["reward"] == 0.0
+    farther = reward_components(_goal_plus(rho=1), _goal_plus(rho=2), spec)
+    assert farther["tendency"] == pytest.approx(-0.1)
+    assert farther["reward"] == pytest.approx(-0.1)
+    # two channels: d goes from 0.1 to sqrt(0.1² + 0.2²)
+    two = reward(_goal_plus(vac=-1), _goal_plus(vac=-1, i_cut=2), spec)
+    assert two == pytest.approx(-(np.sqrt(0.05) - 0.1))
+    # standing still (same distance) is not penalised
+    assert reward(_goal_plus(vel=2.5), _goal_plus(vel=-2.5), spec) == 0.0
+
+
+def test_upper_limit_violation_counts_the_distance_beyond_the_threshold(spec):
+    c = reward_components(_goal_plus(), _goal_plus(rho=4), spec)  # density 9 > 8
+    assert c["violations"].tolist() == [True, False, False, False, False]
+    assert c["safety_distance"] == pytest.approx(0.1)
+    assert c["safety"] == pytest.approx(-0.1)
+    assert c["tendency"] == pytest.approx(-0.4)
+    assert c["reward"] == pytest.approx(-0.5)
+    for name in ("i_cut", "i_pump", "vac"):
+        assert reward_components(_goal_plus(), _goal_plus(**{name: 3.5}), spec)["safety"] == pytest.approx(
+            -0.05
+        )
+    # a large value on the safe side of a lower limit is no violation
+    assert reward_components(_goal_plus(), _goal_plus(rho=-4.5), spec)["safety"] == 0.0
+
+
+def test_lower_limit_violation_of_flow_velocity(spec):
+    c = reward_components(_goal_plus(vel=-2.5), _goal_plus(vel=-4), spec)  # velocity 1 < 2
+    assert c["violations"].tolist() == [False, False, False, False, True]
+    assert c["safety"] == pytest.approx(-0.1)
+    assert c["tendency"] == pytest.approx(-0.15)
+    # velocity far above its lower threshold: safe, however far
+    high = reward_components(_goal_plus(), _goal_plus(vel=4.9), spec)
+    assert not high["violations"].any() and high["safety"] == 0.0
+    assert high["reward"] == pytest.approx(-0.49)
+
+
+def test_only_violated_concerns_enter_the_safety_distance(spec):
+    # density 9 (violated by 0.1), velocity 9 (upper side of a lower limit: safe, 0.7 from its threshold),
+    # vacuum 7 (below its threshold: safe, 0.1 from it)
+    c = reward_components(_goal_plus(), _goal_plus(rho=4, vel=4, vac=2), spec)
+    assert c["violations"].tolist() == [True, False, False, False, False]
+    assert c["safety_distance"] == pytest.approx(0.1)
+    # two violated concerns: the Euclidean norm of their gaps
+    c = reward_components(_goal_plus(), _goal_plus(rho=4, i_cut=4.5, vel=-4), spec)
+    assert c["violations"].tolist() == [True, True, False, False, True]
+    assert c["safety_distance"] == pytest.approx(np.sqrt(0.1**2 + 0.15**2 + 0.1**2))
+    # the safety weight scales only the safety term
+    heavy = RewardSpec(**{**_fields(spec), "safety_weight": 3.0})
+    h = reward_components(_goal_plus(), _goal_plus(rho=4), heavy)
+    assert h["reward"] == pytest.approx(-0.4 - 3 * 0.1)
+
+
+def _fields(spec: RewardSpec) -> dict:
+    return {
+        k: getattr(spec, k)
+        for k in (
+            "channels",
+            "concerns",
+            "sides",
+            "minimum",
+            "maximum",
+            "goal",
+            "threshold",
+            "alarm",
+            "safety_weight",
+        )
+    }
+
+
+def test_vectorised_equals_row_by_row(spec):
+    rng = np.random.default_rng(0)
+    a, b = rng.uniform(0, 10, size=(2, 300, 5))
+    batch = reward_components(a, b, spec)
+    assert batch["reward"].shape == (300,) and batch["violations"].shape == (300, 5)
+    for i in range(300):
+        row = reward_components(a[i], b[i], spec)
+        for key, v in row.items():
+            np.testing.assert_allclose(batch[key][i], v, rtol=0, atol=1e-15)
+    # any leading shape: (B, T, 5)
+    np.testing.assert_allclose(
+        spec.reward(a.reshape(30, 10, 5), b.reshape(30, 10, 5)), batch["reward"].reshape(30, 10)
+    )
+    assert spec.violations(b).shape == (300, 5)
+    assert (batch["reward"] <= 0).all()
+    with pytest.raises(ValueError):
+        spec.reward(a[:, :4], b[:, :4])
+
+
+def test_alarms_are_directional_and_skip_missing_limits(spec):
+    h = np.array([[9.6, 5, 5, 9.6, 0.1], [5, 9.6, 5, 5, 5]])
+    assert spec.alarms(h).tolist() == [[True, False, False, True, False], [False, True, False, False, False]]
+
+
+def test_gaussian_thresholds_never_beyond_the_alarm():
+    z = gaussian_z(0.95)
+    assert z == pytest.approx(1.959964, abs=1e-6)
+    mean = np.array([160.0, 40.0, 4.5, 4.5])
+    std = np.array([10.0, 5.0, 0.3, 0.1])
+    sides = ["high", "high", "low", "low"]
+    alarm = np.array([170.0, 65.0, 4.2, 4.2])
+    thr, clamped = gaussian_thresholds(mean, std, sides, 0.95, alarm)
+    assert thr[0] == 170.0 and clamped[0]  # 160 + 19.6 would exceed the alarm
+    assert thr[1] == pytest.approx(40 + 5 * z) and not clamped[1]
+    assert thr[2] == 4.2 and clamped[2]  # 4.5 − 0.59 would fall below the low alarm
+    assert thr[3] == pytest.approx(4.5 - 0.1 * z) and not clamped[3]
+    free, _ = gaussian_thresholds(mean, std, sides, 0.95, np.full(4, np.nan))
+    assert free[0] == pytest.approx(160 + 10 * z)
+
+
+@pytest.fixture(scope="module")
+def stage(tmp_path_factory):
+    root = tmp_path_factory.mktemp("reward")
+    # a tight cutter-current alarm (130 A): its Gaussian threshold (~150 A) would lie beyond it
+    alarms = {**ALARMS, "cutter_motor_current_a": (np.nan, 130.0)}
+    clean, selected = write_clean_dir(root, dredger_logs(n=4000, seed=0), alarms=alarms)
+    run_som(clean, selected, root / "som", params=FAST, seed=0, log=lambda _: None)
+    lines = []
+    res = run_reward(clean, selected, root / "som", root / "reward", {}, log=lines.append)
+    return root, res, lines
+
+
+def test_run_reward_writes_spec_and_baseline(stage):
+    root, res, _ = stage
+    assert set(res) >= {"metrics", "params", "artifacts"}
+    assert [p.name for p in res["artifacts"]] == [
+        "spec.json",
+        "operator_baseline.json",
+        "operator_reward.png",
+    ]
+    for p in res["artifacts"]:
+        assert p.exists() and p.stat().st_size > 0
+    spec_json = json.loads((root / "reward" / "spec.json").read_text())
+    assert spec_json["channels"] == [SAFETY[c] for c in SAFETY_CONCERNS]
+    assert spec_json["sides"] == list(SAFETY_CONCERNS.values())
+    for e in spec_json["per_concern"]:
+        assert e["role"] == "safety" and e["som_rank"] >= 1 and 0 <= e["som_contribution"] <= 1
+        assert "SOM rank" in e["why"]
+    assert spec_json["target"] == TARGET and "goal" in spec_json["concentration"]
+    base = json.loads((root / "reward" / "operator_baseline.json").read_text())
+    for split in ("train", "test", "all"):
+        s = base[split]
+        for key in ("reward_mean_per_step", "reward_per_hour", "violation_s_per_hour", "alarm_s_per_hour"):
+            assert key in s
+        assert set(s["violation_s_per_hour"]) == set(SAFETY_CONCERNS)
+    assert base["train"]["rows"] + base["test"]["rows"] == base["all"]["rows"] == 4000
+    assert base["all"]["transitions"] == 4000 - 2  # one 60-s gap between the two segments
+    assert base["all"]["alarm_episodes_per_hour"]["density"] > 0  # the aggressive stretch
+    assert len(base["hourly"]) >= 1
+    assert "operator_reward_per_hour_test" in res["metrics"]
+
+
+def test_thresholds_in_the_stage_never_beyond_the_alarms(stage):
+    root, _, _ = stage
+    spec = RewardSpec.load(root / "reward" / "spec.json")
+    table = pd.read_csv(root / "clean" / "channels.csv").set_index("name")
+    for ch, side, thr in zip(spec.channels, spec.sides, spec.threshold):
+        limit = table.loc[ch, "alarm_high" if side == "high" else "alarm_low"]
+        assert (thr <= limit) if side == "high" else (thr >= limit)
+    cutter = next(e for e in spec.meta["per_concern"] if e["concern"] == "cutter_current")
+    assert cutter["threshold"] == 130.0 and cutter["threshold_clamped_to_alarm"]
+    assert cutter["gaussian_threshold"] > 130.0
+
+
+def test_goal_is_safe_and_at_high_concentration(stage):
+    root, _, _ = stage
+    spec = RewardSpec.load(root / "reward" / "spec.json")
+    logs = pd.read_parquet(root / "clean" / "logs.parquet")
+    train = logs.iloc[: spec.meta["goal_method"]["n_train"]]
+    assert not spec.violations(spec.goal).any()
+    assert spec.goal[0] > train[SAFETY["density"]].median()  # high concentration
+    # the definition: the median of the safe training rows in the top decile of the target
+    H = train[list(spec.channels)].to_numpy()
+    safe = ~spec.violations(H).any(axis=1)
+    y = train[TARGET].to_numpy()
+    cut = np.quantile(y[safe], 0.9)
+    assert spec.meta["goal_method"]["target_cut"] == pytest.approx(cut)
+    np.testing.assert_allclose(spec.goal, np.median(H[safe & (y >= cut)], axis=0))
+    assert np.all((spec.goal_normalized >= 0) & (spec.goal_normalized <= 1))
+
+
+def test_spec_round_trip(stage, tmp_path):
+    root, _, _ = stage
+    spec = RewardSpec.load(root / "reward" / "spec.json")
+    spec.save(tmp_path / "again.json")
+    again = RewardSpec.load(tmp_path / "again.json")
+    assert again == spec
+    assert again.meta == spec.meta
+    assert json.loads((tmp_path / "again.json").read_text()) == json.loads(
+        (root / "reward" / "spec.json").read_text()
+    )
+    rng = np.random.default_rng(1)
+    h = spec.minimum + rng.uniform(-0.1, 1.1, size=(50, 5)) * (spec.maximum - spec.minimum)
+    np.testing.assert_array_equal(spec.reward(h[:-1], h[1:]), again.reward(h[:-1], h[1:]))
+    with pytest.raises(ValueError, match="not a reward spec"):
+        RewardSpec.from_dict({"format": "something else"})
+
+
+def test_run_reward_without_som(tmp_path):
+    clean, selected = write_clean_dir(tmp_path, dredger_logs(n=1500, seed=2))
+    lines = []
+    res = run_reward(clean, selected, None, tmp_path / "reward", {"confidence": 0.9}, log=lines.append)
+    spec = json.loads((tmp_path / "reward" / "spec.json").read_text())
+    assert all(e["som_rank"] is None for e in spec["per_concern"])
+    assert spec["threshold_method"]["z"] == pytest.approx(gaussian_z(0.9))
+    assert any("role only" in line for line in lines)
+    assert res["params"]["confidence"] == 0.9
