@@ -378,14 +378,14 @@ def ingest(
     log(f"ingest: {rows_in} rows, median interval {median_dt:.3g} s -> {len(grid)} s on the 1 Hz grid")
 
     repairs: dict[str, dict[str, int]] = {}
-    for col in list(values.columns):
+    repaired: dict[str, np.ndarray] = {}
+    for col in values.columns:
         x = values[col]
         levels = x.nunique(dropna=True)
         if levels <= 1:
             if col in roles.columns():
                 raise UserInputError("role channel is constant", file=path, column=col)
             dropped[str(col)] = "constant" if levels == 1 else "empty"
-            values = values.drop(columns=col)
             continue
         rep = {"missing": int(x.isna().sum()), "spikes": 0, "stuck": 0, "interpolated": 0}
         if levels > FLAG_MAX_LEVELS:
@@ -397,10 +397,10 @@ def ingest(
         nan_share = float(np.isnan(arr).mean())
         if nan_share > p.max_nan_fraction and col not in roles.columns():
             dropped[str(col)] = f"missing {nan_share:.1%} after repair"
-            values = values.drop(columns=col)
             continue
-        values[col] = arr
+        repaired[col] = arr
         repairs[str(col)] = rep
+    values = pd.DataFrame(repaired)
 
     # Rows still incomplete cut the series; contiguous complete runs are segments.
     complete = ~values.isna().any(axis=1).to_numpy()
@@ -423,9 +423,13 @@ def ingest(
         str(c): int(values[c].isna().sum()) for c in values.columns if values[c].isna().any()
     }
 
-    clean = values.loc[keep].reset_index(drop=True)
-    clean.insert(0, "segment", segment[keep])
-    clean.insert(0, "timestamp", (t0 + pd.to_timedelta(grid[keep], unit="s")).astype("datetime64[ns]"))
+    meta = pd.DataFrame(
+        {
+            "timestamp": (t0 + pd.to_timedelta(grid[keep], unit="s")).astype("datetime64[ns]"),
+            "segment": segment[keep],
+        }
+    )
+    clean = pd.concat([meta, values.loc[keep].reset_index(drop=True)], axis=1)
     kept = [c for c in clean.columns if c not in ("timestamp", "segment")]
     table = _channel_table(channels_path, kept, roles)
 
