@@ -31,6 +31,7 @@ ingest:
   min_segment_s: 120
   hampel_half_window: 5
   hampel_n_sigma: 5.0
+  hampel_min_share: 0.1
   stuck_run_s: 120
   max_nan_fraction: 0.2
 

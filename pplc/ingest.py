@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -73,6 +74,7 @@ class IngestParams:
     min_segment_s: int = 120
     hampel_half_window: int = 5
     hampel_n_sigma: float = 5.0
+    hampel_min_share: float = 0.1
     stuck_run_s: int = 120
     max_nan_fraction: float = 0.2
     min_rows: int = 40
@@ -208,22 +210,46 @@ def to_1hz_grid(seconds: np.ndarray, values: pd.DataFrame) -> tuple[np.ndarray, 
     return grid, binned.reindex(grid).reset_index(drop=True)
 
 
-def hampel(x: pd.Series, half_window: int, n_sigma: float) -> tuple[pd.Series, int]:
-    """Hampel filter: replace samples further than n_sigma robust sigmas from the rolling median.
+def hampel(x: pd.Series, half_window: int, n_sigma: float, min_share: float = 0.1) -> tuple[pd.Series, int]:
+    """Hampel filter: replace samples far from the rolling median by the rolling median.
 
-    The robust sigma is 1.4826 × the rolling median absolute deviation, floored
-    at the channel's typical one-step change so that flat quantised stretches
-    (MAD 0) do not turn every small step into a "spike".
+    A sample is a spike when it lies more than ``n_sigma`` robust sigmas
+    (1.4826 × the rolling median absolute deviation, floored at the channel's
+    typical one-step change so a window of lucky quiet samples does not
+    shrink it to nothing) *and* more than
+    ``min_share`` of the channel's robust range (1st to 99th percentile) from
+    the rolling median. The second condition keeps quantised, stepped or
+    piecewise-constant signals (setpoints, slow quantised sensors), whose local
+    MAD is zero, from having every small move "repaired"; a monitoring
+    system's spikes are gross errors, not moves of a few quanta.
     """
-    w = 2 * half_window + 1
-    med = x.rolling(w, center=True, min_periods=half_window + 1).median()
-    mad = (x - med).abs().rolling(w, center=True, min_periods=half_window + 1).median()
-    valid = x.dropna().to_numpy()
+    values = x.to_numpy(dtype=float)
+    padded = np.pad(values, half_window, constant_values=np.nan)
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half_window + 1)
+    enough = (~np.isnan(windows)).sum(axis=1) > half_window
+    med = _window_median(windows)
+    mad = _window_median(np.abs(windows - med[:, None]))
+    med = pd.Series(np.where(enough, med, np.nan), index=x.index)
+    valid = values[~np.isnan(values)]
+    # Local sigma, floored at the channel's typical one-step change (its noise level).
     step = np.median(np.abs(np.diff(valid))) if len(valid) > 1 else 0.0
-    floor = 1.4826 * step if np.isfinite(step) and step > 0 else np.finfo(float).tiny
-    sigma = np.maximum(1.4826 * mad, floor)
-    spikes = ((x - med).abs() > n_sigma * sigma) & x.notna() & med.notna()
+    sigma = np.maximum(1.4826 * mad, 1.4826 * step)
+    lo, hi = np.percentile(valid, [1, 99]) if len(valid) else (0.0, 0.0)
+    floor = max(min_share * (hi - lo), np.finfo(float).tiny)
+    deviation = (x - med).abs()
+    spikes = (deviation > n_sigma * sigma) & (deviation > floor) & x.notna() & med.notna()
     return x.where(~spikes, med), int(spikes.sum())
+
+
+def _window_median(windows: np.ndarray) -> np.ndarray:
+    """Median of each row, ignoring NaN (np.median where a row has none: much faster)."""
+    gaps = np.isnan(windows).any(axis=1)
+    out = np.median(windows, axis=1)
+    if gaps.any():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN rows stay NaN
+            out[gaps] = np.nanmedian(windows[gaps], axis=1)
+    return out
 
 
 def run_lengths(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -389,7 +415,7 @@ def ingest(
             continue
         rep = {"missing": int(x.isna().sum()), "spikes": 0, "stuck": 0, "interpolated": 0}
         if levels > FLAG_MAX_LEVELS:
-            x, rep["spikes"] = hampel(x, p.hampel_half_window, p.hampel_n_sigma)
+            x, rep["spikes"] = hampel(x, p.hampel_half_window, p.hampel_n_sigma, p.hampel_min_share)
             arr, rep["stuck"] = mask_stuck(x.to_numpy(dtype=float), p.stuck_run_s)
         else:
             arr = x.to_numpy(dtype=float)

@@ -185,3 +185,15 @@ def test_cli_subprocess_has_no_traceback(tmp_path, logs_df):
     assert "Traceback" not in res.stderr
     assert res.stderr.strip() == f"error: {src}, column 'pump_a', row 4: text 'ERR' in a numeric column"
     assert not (tmp_path / "out").exists()
+
+
+def test_hampel_leaves_steps_and_quantised_ramps_alone():
+    setpoint = pd.Series(np.repeat([10.0, 12.0, 11.0, 14.0, 13.5, 16.0], [30, 4, 3, 40, 2, 30]))
+    filtered, n = hampel(setpoint, 5, 5.0)
+    assert n == 0 and filtered.equals(setpoint)
+    rng = np.random.default_rng(0)
+    ramp = pd.Series(np.round(np.linspace(0, 3, 2000) + rng.normal(0, 0.02, 2000), 1))
+    assert hampel(ramp, 5, 5.0)[1] == 0
+    ramp[700] += 2.0  # a gross error still is a spike
+    filtered, n = hampel(ramp, 5, 5.0)
+    assert n == 1 and abs(filtered[700] - ramp[699]) < 0.2

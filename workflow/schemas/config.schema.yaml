@@ -103,6 +103,14 @@ properties:
         exclusiveMinimum: 0
         default: 5.0
         description: A sample further than this many robust sigmas from the rolling median is a spike.
+      hampel_min_share:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.1
+        description: >-
+          ...and further than this share of the channel's 1-99 % range: small moves of
+          quantised or stepped signals are not spikes.
       stuck_run_s:
         type: integer
         minimum: 2
