@@ -33,7 +33,7 @@ ingest:
   hampel_n_sigma: 5.0
   hampel_min_share: 0.1
   stuck_run_s: 120
-  max_nan_fraction: 0.2
+  max_nan_fraction: 0.01
 
 window: 7
 train_fraction: 0.8

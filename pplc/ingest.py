@@ -15,7 +15,9 @@ monitoring logs contain:
    channel that otherwise changes most seconds is masked as a gap;
 4. constant or empty channels are dropped;
 5. short gaps (up to ``max_interp_s``) are interpolated linearly;
-6. non-role channels missing more than ``max_nan_fraction`` are dropped;
+6. a non-role channel still missing more than ``max_nan_fraction`` of the
+   seconds after repair is dropped rather than allowed to cut that much of the
+   series (a stuck attitude sensor should not cost hours of dredging data);
 7. rows still incomplete are removed and the series is split into segments at
    every cut; segments shorter than ``min_segment_s`` are dropped. Later stages
    never learn across a segment boundary (column ``segment``).
@@ -76,7 +78,7 @@ class IngestParams:
     hampel_n_sigma: float = 5.0
     hampel_min_share: float = 0.1
     stuck_run_s: int = 120
-    max_nan_fraction: float = 0.2
+    max_nan_fraction: float = 0.01
     min_rows: int = 40
 
 
@@ -420,12 +422,12 @@ def ingest(
         else:
             arr = x.to_numpy(dtype=float)
         arr, rep["interpolated"] = interpolate_short_gaps(arr, p.max_interp_s)
+        repairs[str(col)] = rep
         nan_share = float(np.isnan(arr).mean())
         if nan_share > p.max_nan_fraction and col not in roles.columns():
             dropped[str(col)] = f"missing {nan_share:.1%} after repair"
             continue
         repaired[col] = arr
-        repairs[str(col)] = rep
     values = pd.DataFrame(repaired)
 
     # Rows still incomplete cut the series; contiguous complete runs are segments.

@@ -65,13 +65,15 @@ def test_fast_sampling_is_averaged_per_second(tmp_path):
     assert len(clean) == pytest.approx(300, abs=1)
 
 
-def test_spikes_gaps_stuck_and_long_gap(tmp_path):
+@pytest.mark.parametrize("max_nan_fraction", [0.01, 0.5])
+def test_spikes_gaps_stuck_and_long_gap(tmp_path, max_nan_fraction):
     df = synthetic_logs(n=1200)
     df.loc[100, "vacuum_kpa"] = 400.0  # a spike
     df.loc[200:210, "cutter_a"] = np.nan  # a short dropout, interpolated
-    df.loc[500:560, "cv_pct"] = np.nan  # a long gap: the series is cut
+    df.loc[500:560, "cv_pct"] = np.nan  # a long gap in the target: the series is cut
     df.loc[800:1000, "air_temp_degc"] = df.loc[800, "air_temp_degc"]  # a stuck sensor
-    rc, _, out = _ingest(tmp_path, df, extra=["--params", '{"max_interp_s": 20, "stuck_run_s": 100}'])
+    params = {"max_interp_s": 20, "stuck_run_s": 100, "max_nan_fraction": max_nan_fraction}
+    rc, _, out = _ingest(tmp_path, df, extra=["--params", json.dumps(params)])
     assert rc == 0
     clean = pd.read_parquet(out / "logs.parquet")
     rep = _report(out)
@@ -79,13 +81,17 @@ def test_spikes_gaps_stuck_and_long_gap(tmp_path):
     assert clean["vacuum_kpa"].max() < 100
     assert rep["repairs"]["cutter_a"]["interpolated"] == 11
     assert rep["repairs"]["air_temp_degc"]["stuck"] == 201
-    assert len(rep["segments"]) == 3  # cut by the cv gap and by the stuck stretch
     assert not clean.isna().any().any()
+    if max_nan_fraction < 201 / 1200:  # the stuck channel would cut too much: dropped instead
+        assert rep["dropped"]["air_temp_degc"].startswith("missing 16.8%")
+        assert len(rep["segments"]) == 2 and len(clean) == 1200 - 61
+    else:  # kept: its stuck stretch cuts the series too
+        assert "air_temp_degc" in clean.columns
+        assert len(rep["segments"]) == 3 and len(clean) == 1200 - 61 - 201
     # No segment spans a cut: within a segment the timestamps step by exactly 1 s.
     for _, seg in clean.groupby("segment"):
         steps = np.diff(seg["timestamp"].to_numpy()).astype("timedelta64[s]").astype(int)
         assert (steps == 1).all()
-    assert len(clean) == 1200 - 61 - 201
 
 
 def test_repair_functions():
@@ -197,3 +203,36 @@ def test_hampel_leaves_steps_and_quantised_ramps_alone():
     ramp[700] += 2.0  # a gross error still is a spike
     filtered, n = hampel(ramp, 5, 5.0)
     assert n == 1 and abs(filtered[700] - ramp[699]) < 0.2
+
+
+def test_ingest_copes_with_the_plant_logs_imperfections(tmp_path):
+    """Dropouts, spikes and a stuck sensor of the embedded dredger's logs are repaired, not invented."""
+    from pplc.ingest import IngestParams, Roles, ingest, roles_from_table
+    from pplc.plant import run_simulation
+
+    sim = run_simulation(hours=1.0, seed=0)
+    sim.logs.to_parquet(tmp_path / "logs.parquet", index=False)
+    sim.channels.to_csv(tmp_path / "channels.csv", index=False)
+    roles = roles_from_table(tmp_path / "channels.csv")
+    assert isinstance(roles, Roles) and roles.target == "slurry_cv_pct"
+    assert set(roles.safety) == {"density", "cutter_current", "pump_current", "vacuum", "velocity"}
+    assert sim.logs.isna().any().any()  # the raw logs do have dropouts
+    ingest(tmp_path / "logs.parquet", tmp_path / "clean", roles, IngestParams(), tmp_path / "channels.csv")
+    clean = pd.read_parquet(tmp_path / "clean" / "logs.parquet")
+    rep = _report(tmp_path / "clean")
+    assert not clean.isna().any().any()
+    assert rep["rows_out"] > 0.8 * len(sim.logs)
+    totals = {k: sum(r[k] for r in rep["repairs"].values()) for k in ("spikes", "stuck", "interpolated")}
+    injected = sim.fault_rows
+    assert injected["spike_samples"] > 0
+    # Most injected spikes are found, and the filter does not "repair" much more than was injected.
+    assert 0.5 * injected["spike_samples"] <= totals["spikes"] <= 3 * injected["spike_samples"] + 20
+    if injected["stuck_samples"] >= IngestParams().stuck_run_s:
+        assert totals["stuck"] >= IngestParams().stuck_run_s
+    assert totals["interpolated"] >= int(sim.logs.isna().sum().sum() * 0.5)
+    # The action (operator setpoint) is passed through untouched except where it was missing.
+    raw_sp = sim.logs.set_index("timestamp")["swing_speed_setpoint_m_min"]
+    clean_sp = clean.set_index("timestamp")["swing_speed_setpoint_m_min"]
+    common = raw_sp.reindex(clean_sp.index)
+    ok = common.notna()
+    assert (np.abs(common[ok] - clean_sp[ok]) < 1e-9).mean() > 0.995

@@ -122,8 +122,10 @@ properties:
         type: number
         minimum: 0
         maximum: 1
-        default: 0.2
-        description: Non-role channels with more missing values than this are dropped.
+        default: 0.01
+        description: >-
+          A non-role channel still missing more than this share of seconds after repair
+          is dropped instead of cutting that many rows out of every channel.
   window:
     type: integer
     minimum: 1
