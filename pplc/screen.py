@@ -119,8 +119,11 @@ def mic_scores(
     return out
 
 
-def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: float):
-    """Fig. 10: |Pearson| and MIC of every channel with the slurry concentration, thresholds drawn."""
+def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: float, safety_only=()):
+    """Fig. 10: |Pearson| and MIC of every channel with the slurry concentration, thresholds drawn.
+
+    Blue: kept on its scores; orange: kept only because it is a safety channel; grey: rejected.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -131,7 +134,8 @@ def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: fl
     n = len(s)
     fig, axes = plt.subplots(2, 1, figsize=(max(8, 0.13 * n + 2), 7.5), sharex=True)
     x = np.arange(n)
-    colors = np.where(s["kept"], "tab:blue", "lightgray")
+    colors = np.where(s["kept"], "tab:blue", "lightgray").astype(object)
+    colors[s["channel"].isin(list(safety_only)).to_numpy()] = "tab:orange"
     for ax, col, thr, label in (
         (axes[0], "pearson", pearson_threshold, "|Pearson r| (eq. 2)"),
         (axes[1], "mic", mic_threshold, "MIC (eq. 4)"),
@@ -146,7 +150,7 @@ def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: fl
     axes[1].set_xticklabels(s["channel"], rotation=90, fontsize=6)
     axes[0].set_title(
         f"Correlation with the slurry concentration: {int(s['kept'].sum())} of {n} channels kept "
-        "(blue: kept, grey: rejected)"
+        "(blue: kept, orange: kept as a safety channel only, grey: rejected)"
     )
     fig.tight_layout()
     return fig
@@ -210,7 +214,7 @@ def run_screen(
     }
     write_csv(outdir / "scores.csv", scores)
     write_json(outdir / "selected.json", selected)
-    save_figure(outdir / "fig10.png", plot_fig10(scores, pearson_threshold, mic_threshold))
+    save_figure(outdir / "fig10.png", plot_fig10(scores, pearson_threshold, mic_threshold, forced))
     log(f"screen: kept {len(kept)} of {len(candidates)} channels ({len(forced)} only as safety channels)")
     return {
         "metrics": {
