@@ -8,7 +8,8 @@ part of the clean logs (first ``train_fraction`` of rows, chronologically):
   (minepy's ``mic_approx``, ``B = n^alpha`` with alpha 0.6, ``c = 15``),
   computed by :mod:`pplc.mic` (exact, faster) or by minepy itself.
 
-A channel is kept when ``|r| ≥ pearson_threshold`` or ``MIC ≥ mic_threshold``.
+A channel is kept when ``|r| ≥ pearson_threshold`` or ``MIC ≥ mic_threshold``,
+unless it is a running total (:func:`is_counter`).
 The five safety channels are kept whatever their scores, because the reward
 (source §4.3) decodes them from the codes; ``selected.json`` says which were
 kept only for that reason. The action is never part of the state: it is the
@@ -42,6 +43,22 @@ def pearson(X: np.ndarray, y: np.ndarray) -> np.ndarray:
     num = Xc.T @ yc
     den = np.sqrt((Xc**2).sum(axis=0) * (yc**2).sum())
     return np.divide(num, den, out=np.zeros(X.shape[1]), where=den > 0)
+
+
+def is_counter(X: np.ndarray, tolerance: float = 0.01) -> np.ndarray:
+    """True for running totals (production total, total advance): they only ever grow.
+
+    A column is a counter when it rises at least 10 times and all its falls
+    together are at most ``tolerance`` of all its rises (sensor noise). A
+    cumulative counter trends with time, so over a shift it correlates with
+    anything else that drifts, and its held-out values lie outside the
+    training range by construction. It is not a state of the excavation and is
+    never selected, whatever its scores.
+    """
+    d = np.diff(X, axis=0)
+    rise = np.where(d > 0, d, 0).sum(axis=0)
+    fall = np.where(d < 0, -d, 0).sum(axis=0)
+    return ((d > 0).sum(axis=0) >= 10) & (fall <= tolerance * rise)
 
 
 def _minepy_mic(args) -> float:
@@ -194,8 +211,9 @@ def run_screen(
         cache_dir=outdir / "cache",
         log=log,
     )
-    passed = (np.abs(r) >= pearson_threshold) | (m >= mic_threshold)
-    scores = pd.DataFrame({"channel": candidates, "pearson": r, "mic": m, "kept": passed})
+    counter = is_counter(X)
+    passed = ((np.abs(r) >= pearson_threshold) | (m >= mic_threshold)) & ~counter
+    scores = pd.DataFrame({"channel": candidates, "pearson": r, "mic": m, "kept": passed, "counter": counter})
     forced = [c for c in safety if not scores.loc[scores["channel"] == c, "kept"].any()]
     scores.loc[scores["channel"].isin(forced), "kept"] = True
     scores = scores.sort_values("mic", ascending=False).reset_index(drop=True)
@@ -206,6 +224,7 @@ def run_screen(
         "channels": [target, *kept],
         "safety": roles["safety"],
         "kept_for_safety_only": forced,
+        "rejected_counters": [c for c, k in zip(candidates, counter) if k],
         "n_candidates": len(candidates),
         "n_kept": len(kept),
         "n_train": n_train,

@@ -71,3 +71,16 @@ def test_run_screen_selects_related_channels_and_keeps_safety(clean_dir, tmp_pat
     assert "swing_m_min" not in set(scores["channel"])
     assert res["metrics"]["n_kept"] == len(kept)
     assert (out / "fig10.png").stat().st_size > 10_000
+
+
+def test_running_totals_are_never_selected():
+    from pplc.screen import is_counter
+
+    rng = np.random.default_rng(0)
+    rate = np.abs(rng.normal(1, 0.3, 500))
+    flag = np.tile(np.repeat([0.0, 1.0], 25), 10)
+    noisy_total = np.cumsum(rate) + rng.normal(0, 0.01, 500)
+    X = np.column_stack(
+        [np.cumsum(rate), np.repeat(np.arange(50.0), 10), noisy_total, rng.normal(size=500), flag]
+    )
+    assert is_counter(X).tolist() == [True, True, True, False, False]
