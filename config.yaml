@@ -51,3 +51,9 @@ sdae: {}
 som: {}
 
 reward: {}
+
+dynamics:
+  archs: [improved, conventional]
+  threads: 1
+  epochs: 15
+  ensemble: 5

@@ -148,6 +148,36 @@ def cmd_sdae(args) -> dict:
     )
 
 
+def cmd_dynamics(args) -> dict:
+    from pplc.dynamics import run_dynamics
+
+    params = _params(args.params)
+    try:
+        return run_dynamics(
+            args.sdae,
+            args.outdir,
+            args.arch,
+            params,
+            seed=args.seed,
+            window=args.window,
+            threads=args.threads,
+            log=_log,
+        )
+    except KeyError as exc:  # an unknown hyper-parameter
+        raise UserInputError(str(exc.args[0])) from None
+
+
+def cmd_dynamics_compare(args) -> dict:
+    import pandas as pd
+
+    from pplc.dynamics import plot_fig11_compare
+    from pplc.io import save_figure
+
+    curves = {path.parent.name: pd.read_csv(path) for path in args.curves}
+    save_figure(args.out, plot_fig11_compare(curves))
+    return {"artifacts": [args.out]}
+
+
 def cmd_som(args) -> dict:
     from pplc.som import run_som
 
@@ -240,6 +270,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", help="SDAE hyper-parameters as JSON")
     _add_tracking(p)
     p.set_defaults(func=cmd_sdae)
+
+    p = sub.add_parser("dynamics", help="CNN dynamics model, improved or conventional (source §3.2, Table 2)")
+    p.add_argument("sdae", type=Path, help="sdae's output folder (codes.parquet, model.pt)")
+    p.add_argument("outdir", type=Path)
+    p.add_argument("--arch", choices=["improved", "conventional"], default="improved")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--window", type=int, default=7)
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--params", help="hyper-parameters as JSON")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_dynamics)
+
+    p = sub.add_parser("dynamics-compare", help="Fig. 11 of both architectures side by side")
+    p.add_argument("curves", type=Path, nargs="+", help="curve.csv of each arch (folder name = arch)")
+    p.add_argument("--out", type=Path, required=True, help="figure path (PNG)")
+    _add_tracking(p)
+    p.set_defaults(func=cmd_dynamics_compare)
 
     p = sub.add_parser("som", help="SOM indicator extraction, contribution degrees (source §4.3.1, Table 3)")
     p.add_argument("clean", type=Path, help="ingest's output folder")

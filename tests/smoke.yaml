@@ -17,3 +17,8 @@ screen:
 sdae:
   pretrain_epochs: 2
   finetune_epochs: 5
+dynamics:
+  epochs: 1
+  ensemble: 2
+  rollout_starts: 20
+  horizons: [10, 60]

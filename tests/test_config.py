@@ -62,7 +62,10 @@ def test_config_hash_is_stable_and_sensitive():
 
 def test_schema_defaults_match_the_stage_defaults():
     from pplc import reward, som
+    from pplc.dynamics import DEFAULT_PARAMS as DYNAMICS_DEFAULTS
 
     config = validate_config({})
     assert config["som"] == som.DEFAULT_PARAMS
     assert config["reward"] == reward.DEFAULT_PARAMS
+    dynamics = {k: v for k, v in config["dynamics"].items() if k not in ("archs", "threads")}
+    assert dynamics == DYNAMICS_DEFAULTS

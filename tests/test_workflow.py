@@ -150,3 +150,76 @@ def test_mlflow_server_shows_the_workflow_runs(user_data_run):
             proc.wait(timeout=20)
         except subprocess.TimeoutExpired:
             os.killpg(proc.pid, signal.SIGKILL)
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    """The whole DAG on tests/smoke.yaml (1 h of plant logs), results in a temporary root."""
+    root = tmp_path_factory.mktemp("smoke") / "results"
+    start = time.time()
+    res = snakemake("--configfile", "tests/smoke.yaml", "--config", f"results={root}", timeout=900)
+    assert res.returncode == 0, res.stderr[-4000:]
+    return root, time.time() - start
+
+
+def test_smoke_dag_end_to_end(smoke_run):
+    root, seconds = smoke_run
+    print(f"smoke DAG: {seconds:.0f} s")
+    for path in [
+        "raw/logs.parquet",
+        "raw/channels.csv",
+        "raw/fig9.png",
+        "clean/logs.parquet",
+        "clean/report.json",
+        "screen/scores.csv",
+        "screen/selected.json",
+        "screen/fig10.png",
+        "sdae/model.pt",
+        "sdae/codes.parquet",
+        "sdae/metrics.json",
+        "som/contributions.csv",
+        "reward/spec.json",
+        "reward/operator_baseline.json",
+        "dynamics/improved/model.pt",
+        "dynamics/conventional/metrics.json",
+        "dynamics/fig11.png",
+    ]:
+        assert (root / path).is_file(), path
+    metrics = json.loads((root / "sdae" / "metrics.json").read_text())
+    assert {"mae", "rmse", "r2", "evs"} <= set(metrics)
+    for rule in ("simulate", "ingest", "screen", "sdae", "som", "reward", "dynamics_improved"):
+        assert (root / "logs" / f"{rule}.log").exists()
+
+
+def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
+    from mlflow.tracking import MlflowClient
+
+    root, _ = smoke_run
+    c = MlflowClient(f"sqlite:///{root / 'mlflow.db'}")
+    exp = c.get_experiment_by_name("pplc-smoke")
+    runs = c.search_runs([exp.experiment_id])
+    parents = [r for r in runs if r.data.tags.get("kind") == "workflow"]
+    assert len(parents) == 1
+    children = {r.data.tags["rule"]: r for r in runs if r.data.tags.get("mlflow.parentRunId")}
+    assert set(children) == {
+        "simulate",
+        "ingest",
+        "screen",
+        "sdae",
+        "som",
+        "reward",
+        "dynamics",
+        "dynamics_compare",
+    }
+    arch_runs = [r for r in runs if r.data.tags.get("rule") == "dynamics"]
+    assert sorted(r.data.tags["wildcard.arch"] for r in arch_runs) == ["conventional", "improved"]
+    for r in arch_runs:  # the same metric names, so MLflow's compare view lines them up
+        assert {"mae", "rmse", "r2", "evs", "rollout_r2_10"} <= set(r.data.metrics)
+        assert len(c.get_metric_history(r.info.run_id, "val_loss")) >= 1
+    assert all(r.data.tags["mlflow.parentRunId"] == parents[0].info.run_id for r in children.values())
+    for key in ("mae", "rmse", "r2", "evs"):
+        assert key in children["sdae"].data.metrics
+    artifacts = {a.path for a in c.list_artifacts(children["screen"].info.run_id)}
+    assert "fig10.png" in artifacts
+    artifacts = {a.path for a in c.list_artifacts(children["som"].info.run_id)}
+    assert "contributions.csv" in artifacts

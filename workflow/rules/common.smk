@@ -52,6 +52,7 @@ def all_targets():
         out("sdae/metrics.json"),
         out("som/contributions.csv"),
         out("reward/spec.json"),
+        out("dynamics/fig11.png"),
     ]
     if USE_PLANT:
         targets += [out("raw/fig9.png")]

@@ -265,3 +265,41 @@ properties:
       som_confirm_share: {type: number, minimum: 0, default: 1.0, description: The SOM confirms a channel whose contribution is at least this times the uniform share.}
       rolling_s: {type: integer, minimum: 1, default: 60, description: Smoothing window (s) of the operator figure.}
       episode_merge_s: {type: integer, minimum: 0, default: 10, description: Alarm runs fewer than this many seconds apart count as one episode.}
+  dynamics:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: CNN state-transition model, improved vs conventional (source §3.2, §4.2, Table 2, Fig. 11).
+    properties:
+      archs:
+        type: array
+        items: {type: string, enum: [improved, conventional]}
+        minItems: 1
+        uniqueItems: true
+        default: [improved, conventional]
+        description: Architectures trained and compared.
+      threads: {type: integer, minimum: 1, default: 1, description: Torch threads per job (both archs train side by side).}
+      epochs: {type: integer, minimum: 1, default: 15, description: Passes over the training windows, every member.}
+      batch_size: {type: integer, minimum: 1, default: 256}
+      lr: {type: number, exclusiveMinimum: 0, default: 0.003, description: Adam step size (eq. 10), improved.}
+      sgd_lr: {type: number, exclusiveMinimum: 0, default: 0.3, description: SGD step size, conventional.}
+      sgd_momentum: {type: number, minimum: 0, maximum: 1, default: 0.0, description: 0 is plain SGD, the source's baseline.}
+      weight_decay: {type: number, minimum: 0, default: 0.0}
+      channels:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        default: [64, 64]
+        description: Convolution widths (Table 4).
+      kernel: {type: integer, minimum: 1, default: 3, description: Square convolution kernel, same padding.}
+      pool: {type: integer, minimum: 1, default: 2, description: Pooling region and stride.}
+      hidden: {type: integer, minimum: 1, default: 128, description: Width of the fully connected head.}
+      ensemble: {type: integer, minimum: 1, default: 5, description: Members of the improved ensemble (the conventional model is one).}
+      rollout_starts: {type: integer, minimum: 1, default: 200, description: Held-out starting points per rollout horizon.}
+      horizons:
+        type: array
+        items: {type: integer, minimum: 1}
+        minItems: 1
+        default: [10, 60, 300]
+        description: Open-loop rollout horizons (steps = s at 1 Hz).
+      accuracy_tolerance: {type: number, exclusiveMinimum: 0, default: 0.1, description: Accuracy counts predictions with every code within this many training stds.}

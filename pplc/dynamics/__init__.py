@@ -1,0 +1,82 @@
+"""Dynamics prediction: the CNN state-transition model (source §3.2, §4.2, eq. 9-10, Table 2, Fig. 11).
+
+Given the last ``window`` (7) SDAE feature vectors, a 7 × 7 matrix whose rows
+are the time steps t-6 … t and whose columns are the codes (source Fig. 5), and
+the swing-speed setpoint ``a_t`` in m/min, the model predicts the codes at t+1.
+It is the simulator the agents learn against, so besides the source's one-step
+scores (Table 2) the stage reports open-loop rollouts and an ensemble's spread.
+
+Network (``network.py``; both architectures, widths ``channels = (64, 64)`` as
+Table 4, 3 × 3 "same" convolutions, 2 × 2 pooling with stride 2 in ceil mode,
+so 7 × 7 → 4 × 4 → 2 × 2)::
+
+    window (1 × 7 × 7) ─ block(1→64) ─ pool ─ block(64→64) ─ pool ─ flatten (256)
+                                                                      │
+                                          a_t (normalised) ───────── concat (257)
+                                                                      │
+                                      Linear(257→hidden) ─ tanh ─ Linear(hidden→7) = Δ̂
+
+- ``improved`` (the source's model): residual blocks ``y = B(x) + tanh(conv(x))``,
+  ``B`` the identity (a 1 × 1 projection in the first block, where the width
+  changes), source Fig. 6; soft pooling, eq. 9, ``y = Σ_i softmax(a)_i a_i`` over
+  each region; Adam, eq. 10.
+- ``conventional`` (the source's baseline): the same depth and widths without
+  the three: ``y = tanh(conv(x))``, max pooling, plain SGD (``sgd_momentum = 0``).
+
+*The action* enters, normalised, as one more input of the fully connected head
+(concatenated with the flattened convolution features).
+
+*The target is the change*: the network predicts the normalised
+``Δ = s_{t+1} − s_t``, and ``ŝ_{t+1} = s_t + Δ̂ σ_Δ + μ_Δ`` (both architectures).
+Codes and action are standardised with the training rows' mean and std, ``Δ``
+with the training windows'; the loss is the MSE of the normalised ``Δ``.
+
+*Data* (``data.py``): windows and their targets lie in one segment and one split
+(training windows inside the first 80 % of rows, held-out ones inside the last
+20 %); an irregular time step also cuts. Nothing is selected on held-out data:
+fixed epochs, a cosine decay of the step size to 5 %, and the held-out loss and
+accuracy are only reported per epoch (Fig. 11). *Accuracy*: the share of
+held-out one-step predictions whose every code lies within
+``accuracy_tolerance`` (0.1) training stds of that code of the truth.
+
+Beyond the source (``evaluate.py``): open-loop rollouts (the ensemble mean fed
+back with the logged actions for 10, 60 and 300 steps from held-out starting
+points, each inside one segment), scored in code units and after decoding
+through the SDAE, against "hold the last code"; and an ensemble of K members
+(seeds only differ; K = 5 for ``improved``, K = 1 for ``conventional`` by
+default), whose spread is the ``std`` that ``DynamicsModel.predict`` returns and
+is related to the actual held-out error under ``metrics.json["uncertainty"]``.
+The spread is epistemic only; ``predict(..., with_residual=True)`` adds in
+quadrature the ensemble mean's per-code RMS error on training windows (the part
+no member can predict, mostly measurement noise).
+
+Entry points: ``run_dynamics`` (the stage), ``fit_dynamics`` (training on a
+codes frame), ``DynamicsModel`` (``model.pt``; ``predict(history (B, 7, 7),
+action (B,)) → (mean, std)``), ``plot_fig11_compare``.
+"""
+
+from pplc.dynamics.data import WindowData, rollout_starts, stack_windows, window_index
+from pplc.dynamics.figures import plot_fig11, plot_fig11_compare
+from pplc.dynamics.model import DynamicsModel
+from pplc.dynamics.network import ARCHS, CNNDynamics, ConvBlock, SoftPool2d
+from pplc.dynamics.stage import run_dynamics
+from pplc.dynamics.train import DEFAULT_PARAMS, defaults, fit_dynamics, member_seeds
+
+__all__ = [
+    "ARCHS",
+    "DEFAULT_PARAMS",
+    "CNNDynamics",
+    "ConvBlock",
+    "DynamicsModel",
+    "SoftPool2d",
+    "WindowData",
+    "defaults",
+    "fit_dynamics",
+    "member_seeds",
+    "plot_fig11",
+    "plot_fig11_compare",
+    "rollout_starts",
+    "run_dynamics",
+    "stack_windows",
+    "window_index",
+]

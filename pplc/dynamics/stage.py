@@ -1,0 +1,163 @@
+"""The ``dynamics`` stage: train one architecture on the SDAE codes, score it, write its files."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+
+from pplc.dynamics.data import WindowData
+from pplc.dynamics.evaluate import Decoder, one_step, rollouts
+from pplc.dynamics.figures import plot_fig11
+from pplc.dynamics.network import check_arch
+from pplc.dynamics.train import fit_dynamics, resolve_params, torch_session
+from pplc.io import save_figure, write_csv, write_json
+from pplc.metrics import METRIC_NAMES
+
+CURVE_COLUMNS = ("epoch", "train_loss", "val_loss", "val_accuracy")
+
+
+def run_dynamics(
+    sdae_dir,
+    outdir,
+    arch: str,
+    params: dict | None = None,
+    seed: int = 0,
+    window: int = 7,
+    threads: int = 1,
+    log: Callable[[str], None] = print,
+    action: str | None = None,
+) -> dict:
+    """Stage ``dynamics`` ``{arch}``: train on the training windows, score the held-out ones.
+
+    Reads ``sdae_dir/codes.parquet`` and ``sdae_dir/model.pt``; ``action`` names
+    the action column (default: ``"action"`` of ``screen/selected.json`` beside
+    ``sdae_dir`` when that file exists, else the one column that is neither a
+    code nor ``timestamp`` / ``segment`` / ``split``, else
+    ``swing_speed_setpoint_m_min``).
+    Writes under ``outdir``: ``model.pt`` (``DynamicsModel``), ``metrics.json``,
+    ``curve.csv`` (epoch, train_loss, val_loss, val_accuracy, and the ensemble's
+    columns) and ``fig11.png``. ``outdir/checkpoint.pt`` is written after every
+    epoch, resumed from when it matches, and removed at the end. Returns
+    ``{"metrics", "params", "artifacts", "curves"}`` for MLflow; the flat metric
+    names are the same for both architectures, except the ensemble-spread ones
+    (``uncertainty_spearman_*``, ``uncertainty_within_*``, ...) that exist only for K > 1.
+    """
+    t_start = time.perf_counter()
+    check_arch(arch)
+    hp = resolve_params(arch, params)
+    K, tol = hp["ensemble"], hp["accuracy_tolerance"]
+    outdir, sdae_dir = Path(outdir), Path(sdae_dir)
+    outdir.mkdir(parents=True, exist_ok=True)
+
+    from pplc.sdae import SDAE
+
+    frame = pd.read_parquet(sdae_dir / "codes.parquet")
+    selected = sdae_dir.parent / "screen" / "selected.json"
+    if action is None and selected.exists():
+        named = json.loads(selected.read_text()).get("action")
+        action = named if named in frame.columns else None
+    data = WindowData(frame, window=window, action=action, log=log)
+    if len(data.test) < 2:
+        raise ValueError(f"too few held-out windows ({len(data.test)}) of {window} rows")
+    sdae = SDAE.load(sdae_dir / "model.pt")
+    log(
+        f"dynamics {arch}: {len(data.train)} training / {len(data.test)} held-out windows of "
+        f"{window}×{data.code_dim} codes, action {data.action!r}; K={K}, {hp['epochs']} epochs, "
+        f"{'Adam' if arch == 'improved' else 'SGD'}, {threads} thread(s)"
+    )
+    ckpt = outdir / "checkpoint.pt"
+    model, history = fit_dynamics(data, arch, hp, seed=seed, threads=threads, log=log, checkpoint=ckpt)
+    model_path = model.save(outdir / "model.pt")
+
+    t_eval = time.perf_counter()
+    with torch_session(seed, threads):
+        decoder = Decoder(sdae, data.codes[data.train_rows])
+        one, uncertainty = one_step(model, data, tol, decoder)
+        roll = rollouts(model, data, hp["horizons"], hp["rollout_starts"], decoder, log)
+    eval_seconds = time.perf_counter() - t_eval
+    train_seconds = float(model.meta["train_seconds"])
+
+    curve = pd.DataFrame(
+        history, columns=[*CURVE_COLUMNS, "ensemble_val_loss", "ensemble_val_accuracy", "seconds"]
+    )
+    curve["accuracy_tolerance"] = tol
+    curve_path = outdir / "curve.csv"
+    write_csv(curve_path, curve)
+    metrics_json = {
+        **{k: one[k] for k in METRIC_NAMES},
+        "units": "code units (the SDAE's codes); physical: see physical.definition",
+        "accuracy": one["accuracy"],
+        "per_code": one["per_code"],
+        "delta": one["delta"],
+        "persistence": one["persistence"],
+        "physical": one["physical"],
+        "rollout": roll,
+        "uncertainty": uncertainty,
+        **({"members": one["members"]} if "members" in one else {}),
+        "arch": arch,
+        "ensemble": K,
+        "window": int(window),
+        "code_dim": data.code_dim,
+        "action": data.action,
+        "action_low": model.action_low,
+        "action_high": model.action_high,
+        "n_train_windows": int(len(data.train)),
+        "n_test_windows": int(len(data.test)),
+        "train_seconds": train_seconds,
+        "eval_seconds": eval_seconds,
+        "threads": int(threads),
+        "params": hp,
+        "seed": int(seed),
+        "member_seeds": model.meta["member_seeds"],
+    }
+    metrics_path = outdir / "metrics.json"
+    write_json(metrics_path, metrics_json)
+    fig_path = outdir / "fig11.png"
+    save_figure(fig_path, plot_fig11(curve, arch, tol, K, one["accuracy"]["persistence"]))
+    ckpt.unlink(missing_ok=True)
+
+    flat = {k: one[k] for k in METRIC_NAMES}
+    flat["accuracy"] = one["accuracy"]["value"]
+    flat.update({f"delta_{k}": one["delta"][k] for k in METRIC_NAMES})
+    flat.update({f"persistence_{k}": one["persistence"][k] for k in METRIC_NAMES})
+    flat.update({f"physical_{k}": one["physical"][k] for k in METRIC_NAMES})
+    for h in hp["horizons"]:
+        r = roll[str(h)]
+        if "r2" in r:
+            flat.update({f"rollout_{k}_{h}": r[k] for k in METRIC_NAMES})
+            flat[f"rollout_physical_r2_{h}"] = r["physical"]["r2"]
+            flat[f"rollout_persistence_r2_{h}"] = r["persistence"]["r2"]
+    if K > 1:
+        for k in ("spearman_pooled", "spearman_per_sample", "within_1sigma", "within_2sigma", "median_abs_z"):
+            flat[f"uncertainty_{k}"] = uncertainty[k]
+        flat["uncertainty_ood_action_std_ratio"] = uncertainty["ood_action_std_ratio"]
+    for k in ("within_1sigma", "within_2sigma"):
+        flat[f"uncertainty_with_residual_{k}"] = uncertainty["with_residual"][k]
+    last = history[-1] if history else {}
+    flat.update(
+        ensemble=K,
+        n_train_windows=len(data.train),
+        n_test_windows=len(data.test),
+        train_seconds=train_seconds,
+        eval_seconds=eval_seconds,
+        final_train_loss=last.get("train_loss", float("nan")),
+        final_val_loss=last.get("val_loss", float("nan")),
+    )
+    flat = {k: float(v) for k, v in flat.items()}
+    log(
+        f"dynamics {arch}: held-out one-step R² {one['r2']:.4f} (persistence {one['persistence']['r2']:.4f}; "
+        f"R² of the change {one['delta']['r2']:.3f}), MAE {one['mae']:.4f}, "
+        f"physical R² {one['physical']['r2']:.4f}; "
+        + ", ".join(f"{h}-step rollout R² {roll[str(h)].get('r2', float('nan')):.3f}" for h in hp["horizons"])
+        + f"; {train_seconds:.0f} s training, {time.perf_counter() - t_start:.0f} s in all"
+    )
+    return {
+        "metrics": flat,
+        "params": {**hp, "arch": arch, "seed": int(seed), "window": int(window), "action": data.action},
+        "artifacts": [str(p) for p in (model_path, metrics_path, curve_path, fig_path)],
+        "curves": {k: [float(r[k]) for r in history] for k in ("train_loss", "val_loss", "val_accuracy")},
+    }
