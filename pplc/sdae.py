@@ -39,7 +39,6 @@ reconstruction on held-out data; ``run_sdae`` adds the same metrics for PCA to
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import time
@@ -53,6 +52,7 @@ from torch import nn
 
 from pplc.io import atomic_path, save_figure, write_csv, write_json, write_parquet
 from pplc.metrics import METRIC_NAMES, per_column, regression_metrics
+from pplc.seeding import torch_session
 
 FORMAT = "pplc.sdae"
 FORMAT_VERSION = 1
@@ -74,20 +74,6 @@ HYPER_PARAMETERS = (
 # --------------------------------------------------------------------------- #
 # torch helpers
 # --------------------------------------------------------------------------- #
-@contextlib.contextmanager
-def _torch_session(seed: int, threads: int):
-    """Seeded, deterministic, ``threads``-thread torch; the caller's state restored."""
-    old_threads = torch.get_num_threads()
-    old_det = torch.are_deterministic_algorithms_enabled()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        torch.use_deterministic_algorithms(True)
-        torch.set_num_threads(max(1, int(threads)))
-        try:
-            yield
-        finally:
-            torch.set_num_threads(old_threads)
-            torch.use_deterministic_algorithms(old_det)
 
 
 class _Stack(nn.Module):
@@ -285,7 +271,7 @@ class SDAE:
         xv = None if X_val is None else self._standardise(self._as_array(X_val))
         self.history_ = []
         t0 = time.perf_counter()
-        with _torch_session(self.seed, self.threads):
+        with torch_session(self.seed, self.threads):
             gen = torch.Generator().manual_seed(self.seed)
             model = _Stack(self.n_features_in_, self.hidden, self.code_dim)
             L = model.depth

@@ -13,9 +13,10 @@ from pplc.dynamics.data import WindowData
 from pplc.dynamics.evaluate import Decoder, one_step, rollouts
 from pplc.dynamics.figures import plot_fig11
 from pplc.dynamics.network import check_arch
-from pplc.dynamics.train import fit_dynamics, resolve_params, torch_session
+from pplc.dynamics.train import fit_dynamics, resolve_params
 from pplc.io import save_figure, write_csv, write_json
 from pplc.metrics import METRIC_NAMES
+from pplc.seeding import torch_session
 
 CURVE_COLUMNS = ("epoch", "train_loss", "val_loss", "val_accuracy")
 

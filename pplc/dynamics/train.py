@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import json
 import math
@@ -19,6 +18,7 @@ from pplc.dynamics.data import WindowData
 from pplc.dynamics.model import DynamicsModel
 from pplc.dynamics.network import check_arch, make_net
 from pplc.io import atomic_path
+from pplc.seeding import torch_session
 
 #: Hyper-parameters ``fit_dynamics`` / ``run_dynamics`` take, with their defaults.
 #: ``ensemble`` is K for ``improved``; ``conventional`` defaults to K = 1 (see ``defaults``).
@@ -65,22 +65,6 @@ def resolve_params(arch: str, params: dict | None) -> dict:
     if hp["ensemble"] < 1 or hp["epochs"] < 0 or hp["batch_size"] < 1:
         raise ValueError("ensemble and batch_size must be at least 1, epochs at least 0")
     return hp
-
-
-@contextlib.contextmanager
-def torch_session(seed: int, threads: int):
-    """Seeded, deterministic, ``threads``-thread torch; the caller's settings restored after."""
-    old_threads = torch.get_num_threads()
-    old_det = torch.are_deterministic_algorithms_enabled()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        torch.use_deterministic_algorithms(True)
-        torch.set_num_threads(max(1, int(threads)))
-        try:
-            yield
-        finally:
-            torch.set_num_threads(old_threads)
-            torch.use_deterministic_algorithms(old_det)
 
 
 def member_seeds(seed: int, k: int) -> list[int]:
