@@ -44,6 +44,7 @@ screen:
   mic_alpha: 0.6
   mic_c: 15
   mic_backend: pplc
+  max_drift: 1.0
   threads: 2
 
 sdae: {}

@@ -124,7 +124,15 @@ def _stage_params(args, fields) -> dict:
 def cmd_screen(args) -> dict:
     from pplc.screen import run_screen
 
-    fields = ("pearson_threshold", "mic_threshold", "mic_alpha", "mic_c", "mic_backend", "threads")
+    fields = (
+        "pearson_threshold",
+        "mic_threshold",
+        "mic_alpha",
+        "mic_c",
+        "mic_backend",
+        "max_drift",
+        "threads",
+    )
     params = _stage_params(args, fields)
     params["threads"] = args.threads or params.get("threads", 1)
     return run_screen(args.clean, args.outdir, train_fraction=args.train_fraction, log=_log, **params)

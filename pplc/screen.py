@@ -9,7 +9,9 @@ part of the clean logs (first ``train_fraction`` of rows, chronologically):
   computed by :mod:`pplc.mic` (exact, faster) or by minepy itself.
 
 A channel is kept when ``|r| ≥ pearson_threshold`` or ``MIC ≥ mic_threshold``,
-unless it is a running total (:func:`is_counter`).
+unless it is a running total (:func:`is_counter`) or, beyond the source, it
+drifts across the training part more than it moves within it
+(:func:`drift_ratio` above ``max_drift``; ``None`` switches the check off).
 The five safety channels are kept whatever their scores, because the reward
 (source §4.3) decodes them from the codes; ``selected.json`` says which were
 kept only for that reason. The action is never part of the state: it is the
@@ -59,6 +61,24 @@ def is_counter(X: np.ndarray, tolerance: float = 0.01) -> np.ndarray:
     rise = np.where(d > 0, d, 0).sum(axis=0)
     fall = np.where(d < 0, -d, 0).sum(axis=0)
     return ((d > 0).sum(axis=0) >= 10) & (fall <= tolerance * rise)
+
+
+def drift_ratio(X: np.ndarray, parts: int = 4) -> np.ndarray:
+    """How much a channel drifts across the training part, relative to how much it moves within it.
+
+    The training rows are cut into ``parts`` consecutive blocks; the ratio is
+    the std of the block means over the mean within-block std. Stationary
+    process channels stay well below 1 (on the embedded dredger's 12 h: at most
+    0.6); slowly wandering ones (GPS position while the dredger advances, an
+    engine-speed setting, the ladder-depth setpoint following the bank) lie
+    above 2. Their correlation with the target is mostly a shared trend, and
+    the held-out part finds them outside the training range, where no learned
+    model holds.
+    """
+    blocks = np.array_split(X, parts, axis=0)
+    means = np.stack([b.mean(axis=0) for b in blocks])
+    within = np.mean([b.std(axis=0) for b in blocks], axis=0)
+    return np.divide(means.std(axis=0), within, out=np.full(X.shape[1], np.inf), where=within > 0)
 
 
 def _minepy_mic(args) -> float:
@@ -182,6 +202,7 @@ def run_screen(
     mic_alpha: float = 0.6,
     mic_c: int = 15,
     mic_backend: str = "pplc",
+    max_drift: float | None = 1.0,
     train_fraction: float = 0.8,
     threads: int = 1,
     log=print,
@@ -212,8 +233,19 @@ def run_screen(
         log=log,
     )
     counter = is_counter(X)
-    passed = ((np.abs(r) >= pearson_threshold) | (m >= mic_threshold)) & ~counter
-    scores = pd.DataFrame({"channel": candidates, "pearson": r, "mic": m, "kept": passed, "counter": counter})
+    drift = drift_ratio(X)
+    drifting = drift > max_drift if max_drift is not None else np.zeros(len(candidates), bool)
+    related = (np.abs(r) >= pearson_threshold) | (m >= mic_threshold)
+    scores = pd.DataFrame(
+        {
+            "channel": candidates,
+            "pearson": r,
+            "mic": m,
+            "kept": related & ~counter & ~drifting,
+            "counter": counter,
+            "drift": drift,
+        }
+    )
     forced = [c for c in safety if not scores.loc[scores["channel"] == c, "kept"].any()]
     scores.loc[scores["channel"].isin(forced), "kept"] = True
     scores = scores.sort_values("mic", ascending=False).reset_index(drop=True)
@@ -225,6 +257,7 @@ def run_screen(
         "safety": roles["safety"],
         "kept_for_safety_only": forced,
         "rejected_counters": [c for c, k in zip(candidates, counter) if k],
+        "rejected_drifting": [c for c, d, rel in zip(candidates, drifting, related) if d and rel],
         "n_candidates": len(candidates),
         "n_kept": len(kept),
         "n_train": n_train,
@@ -247,6 +280,7 @@ def run_screen(
             "mic_alpha": mic_alpha,
             "mic_c": mic_c,
             "mic_backend": mic_backend,
+            "max_drift": max_drift,
             "selected": json.dumps(kept),
         },
         "artifacts": [outdir / "scores.csv", outdir / "selected.json", outdir / "fig10.png"],

@@ -84,3 +84,15 @@ def test_running_totals_are_never_selected():
         [np.cumsum(rate), np.repeat(np.arange(50.0), 10), noisy_total, rng.normal(size=500), flag]
     )
     assert is_counter(X).tolist() == [True, True, True, False, False]
+
+
+def test_drifting_channels_are_flagged():
+    from pplc.screen import drift_ratio
+
+    rng = np.random.default_rng(1)
+    t = np.arange(8000)
+    stationary = np.sin(2 * np.pi * t / 120) + 0.3 * rng.normal(size=8000)
+    wander = np.cumsum(rng.normal(size=8000)) * 0.1 + 0.1 * rng.normal(size=8000)
+    level_shift = np.where(t < 4000, 950.0, 930.0) + rng.normal(0, 2, 8000)
+    ratios = drift_ratio(np.column_stack([stationary, wander, level_shift]))
+    assert ratios[0] < 0.2 and ratios[1] > 1.0 and ratios[2] > 1.0

@@ -172,6 +172,14 @@ properties:
         enum: [pplc, minepy]
         default: pplc
         description: pplc.mic (exact, faster) or the minepy reference.
+      max_drift:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 1.0
+        description: >-
+          Beyond the source: reject channels whose block means over the training part
+          vary more than this times their within-block std (slow wander: GPS, setpoints);
+          null keeps them.
       threads:
         type: integer
         minimum: 1
