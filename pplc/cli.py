@@ -32,7 +32,7 @@ def _add_tracking(p: argparse.ArgumentParser) -> None:
     g.add_argument("--experiment", default="pplc")
     g.add_argument("--rule", help="rule name (tag)")
     g.add_argument("--wildcards", default="", help="k=v,k=v (tag)")
-    g.add_argument("--config-hash", default="", help="hash of the workflow config (tag)")
+    g.add_argument("--config-hash", default="", help="hash of the config (tag; default: the workflow run's)")
 
 
 def _params(text: str | None) -> dict:

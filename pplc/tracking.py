@@ -8,7 +8,7 @@ its UI can compare runs (improved vs conventional CNN, TD3 vs DDPG).
   relative sqlite path breaks under ``snakemake --directory``.
 - The workflow's ``onstart`` calls :func:`start_parent`, which creates the
   database and experiment once, before jobs fan out, and records the parent
-  run id in ``<results>/.mlflow/parent_run_id``. Each job then logs a child
+  run id and the config hash in ``<results>/.mlflow/``. Each job then logs a child
   run (tag ``mlflow.parentRunId``) with tags rule, wildcards, config hash and
   git commit. ``MLFLOW_RUN_ID`` is never exported to jobs.
 - Parallel jobs share one sqlite file: every call retries on
@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 
 PARENT_FILE = Path(".mlflow") / "parent_run_id"
+CONFIG_HASH_FILE = Path(".mlflow") / "config_hash"
 _BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
 
 
@@ -91,17 +92,23 @@ def start_parent(results_root, experiment: str, config_hash: str, run_name: str 
     exp_id = ensure_experiment(results_root, experiment)
     tags = {"config_hash": config_hash, "git_commit": git_commit(), "kind": "workflow"}
     run = _retry(c.create_run, exp_id, run_name=run_name, tags=tags)
-    path = Path(results_root) / PARENT_FILE
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(run.info.run_id + "\n")
-    os.replace(tmp, path)
+    for name, value in ((PARENT_FILE, run.info.run_id), (CONFIG_HASH_FILE, config_hash)):
+        path = Path(results_root) / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(value + "\n")
+        os.replace(tmp, path)
     return run.info.run_id
 
 
-def parent_run_id(results_root) -> str | None:
-    path = Path(results_root) / PARENT_FILE
+def _recorded(results_root, name: Path) -> str | None:
+    path = Path(results_root) / name
     return path.read_text().strip() if path.exists() else None
+
+
+def parent_run_id(results_root) -> str | None:
+    """The parent run of the current workflow invocation, if one was started."""
+    return _recorded(results_root, PARENT_FILE)
 
 
 def end_parent(results_root, status: str = "FINISHED") -> None:
@@ -132,6 +139,7 @@ def log_job(
     c = client(results_root)
     exp_id = ensure_experiment(results_root, experiment)
     wildcards = dict(wildcards or {})
+    config_hash = config_hash or _recorded(results_root, CONFIG_HASH_FILE) or ""
     wc_text = ",".join(f"{k}={v}" for k, v in sorted(wildcards.items()))
     tags = {"rule": rule, "wildcards": wc_text, "config_hash": config_hash, "git_commit": git_commit()}
     tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})

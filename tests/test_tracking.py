@@ -73,3 +73,12 @@ def test_two_processes_logging_at_once_both_land(tmp_path, monkeypatch):
     runs = c.search_runs([exp.experiment_id], filter_string=f"tags.mlflow.parentRunId = '{parent}'")
     assert sorted(r.data.tags["rule"] for r in runs) == ["a"] * 5 + ["b"] * 5
     assert all(len(c.get_metric_history(r.info.run_id, "loss")) == 50 for r in runs)
+
+
+def test_jobs_take_the_invocations_config_hash(tmp_path, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    root = tmp_path / "results"
+    tracking.start_parent(root, "exp", "cafe01")
+    child = tracking.log_job(root, "exp", "screen", metrics={"n_kept": 3})
+    run = MlflowClient(tracking.tracking_uri(root)).get_run(child)
+    assert run.data.tags["config_hash"] == "cafe01"

@@ -39,9 +39,11 @@ def as_json(obj):
 def track(rule, wildcards=None):
     """CLI options that make a job log itself as a child MLflow run."""
     wc = ",".join(f"{k}={v}" for k, v in (wildcards or {}).items())
+    # The config hash travels through <results>/.mlflow (written by onstart), not
+    # as a param: a param would make every config change rerun every rule.
     return (
         f"--track {shlex.quote(RESULTS)} --experiment {shlex.quote(EXPERIMENT)} "
-        f"--rule {rule} --wildcards {shlex.quote(wc)} --config-hash {CONFIG_HASH}"
+        f"--rule {rule} --wildcards {shlex.quote(wc)}"
     )
 
 
