@@ -15,7 +15,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import ROOT, synthetic_logs
+from conftest import ROOT
 
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
@@ -47,41 +47,66 @@ def test_bad_config_stops_before_any_job(tmp_path):
     assert not (tmp_path / "r").exists()
 
 
+USER_COLUMNS = {
+    "timestamp": "Time",
+    "slurry_cv_pct": "Cv",
+    "swing_speed_setpoint_m_min": "SwingSP",
+    "mixture_density_t_m3": "Rho",
+    "cutter_motor_current_a": "I_cutter",
+    "ladder_pump_motor_current_a": "I_pump",
+    "suction_vacuum_kpa": "Vac",
+    "flow_velocity_m_s": "Vel",
+}
+
+
 @pytest.fixture(scope="module")
 def user_data_run(tmp_path_factory):
-    """The workflow on a user's own CSV (not the plant): ingest and its MLflow run."""
+    """The whole DAG on a user's own CSV (other column names, text timestamps, no channel table)."""
+    from pplc.plant import simulate_logs
+
     tmp = tmp_path_factory.mktemp("userdata")
-    df = synthetic_logs(n=900)
-    df.to_csv(tmp / "vessel.csv", index=False)
+    logs, _ = simulate_logs(1.0, seed=3)
+    logs = logs.rename(columns=USER_COLUMNS)
+    logs["Time"] = logs["Time"].dt.strftime("%Y-%m-%dT%H:%M:%S")
+    logs.to_csv(tmp / "vessel.csv", index=False)
+    smoke = yaml.safe_load((ROOT / "tests" / "smoke.yaml").read_text())
     config = {
+        **smoke,
         "results": str(tmp / "results"),
         "experiment": "pplc-test",
         "data": {
             "path": str(tmp / "vessel.csv"),
-            "timestamp": "time",
-            "target": "cv_pct",
-            "action": "swing_m_min",
+            "timestamp": "Time",
+            "target": "Cv",
+            "action": "SwingSP",
             "safety": {
-                "density": "density_t_m3",
-                "cutter_current": "cutter_a",
-                "pump_current": "pump_a",
-                "vacuum": "vacuum_kpa",
-                "velocity": "velocity_m_s",
+                "density": "Rho",
+                "cutter_current": "I_cutter",
+                "pump_current": "I_pump",
+                "vacuum": "Vac",
+                "velocity": "Vel",
             },
         },
-        "ingest": {"min_segment_s": 60},
     }
     (tmp / "user.yaml").write_text(yaml.safe_dump(config))
-    res = snakemake("ingest", "--configfile", tmp / "user.yaml")
+    res = snakemake("--configfile", tmp / "user.yaml")
     assert res.returncode == 0, res.stderr[-3000:]
     return tmp / "results"
 
 
 def test_user_data_goes_through_the_workflow(user_data_run):
-    clean = pd.read_parquet(user_data_run / "clean" / "logs.parquet")
-    assert len(clean) == 900
     report = json.loads((user_data_run / "clean" / "report.json").read_text())
-    assert report["roles"]["target"] == "cv_pct"
+    assert report["roles"]["target"] == "Cv" and report["roles"]["safety"]["vacuum"] == "Vac"
+    clean = pd.read_parquet(user_data_run / "clean" / "logs.parquet")
+    assert len(clean) == report["rows_out"] > 3000
+    selected = json.loads((user_data_run / "screen" / "selected.json").read_text())
+    assert selected["target"] == "Cv" and "SwingSP" not in selected["channels"]
+    spec = json.loads((user_data_run / "reward" / "spec.json").read_text())
+    assert spec["channels"] == ["Rho", "I_cutter", "I_pump", "Vac", "Vel"]
+    for arch in ("improved", "conventional"):
+        assert {"mae", "rmse", "r2", "evs"} <= set(
+            json.loads((user_data_run / "dynamics" / arch / "metrics.json").read_text())
+        )
     assert (user_data_run / "logs" / "ingest.log").exists()
     assert (user_data_run / "benchmarks" / "ingest.tsv").exists()
     assert not (user_data_run / "raw").exists()  # the plant is never needed for user data
@@ -142,7 +167,8 @@ def test_mlflow_server_shows_the_workflow_runs(user_data_run):
         ingest_run, tags = by_rule["ingest"]
         assert tags["mlflow.parentRunId"] == parent_id
         metrics = {m["key"]: m["value"] for m in ingest_run["data"]["metrics"]}
-        assert metrics["rows_out"] == 900
+        report = json.loads((user_data_run / "clean" / "report.json").read_text())
+        assert metrics["rows_out"] == report["rows_out"]
         assert by_rule["workflow"][0]["info"]["status"] == "FINISHED"
     finally:
         os.killpg(proc.pid, signal.SIGTERM)
