@@ -5,7 +5,9 @@ rule simulate:
     output:
         logs=out("raw/logs.parquet"),
         channels=out("raw/channels.csv"),
-        fig9=out("raw/fig9.png"),
+        fig9=report(
+            out("raw/fig9.png"), category="1 Logs", caption="../report/fig9.rst"
+        ),
     log:
         out("logs/simulate.log"),
     benchmark:

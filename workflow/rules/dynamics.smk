@@ -47,7 +47,11 @@ rule dynamics_compare:
             out("dynamics/{arch}/curve.csv"), arch=config["dynamics"]["archs"]
         ),
     output:
-        fig11=out("dynamics/fig11.png"),
+        fig11=report(
+            out("dynamics/fig11.png"),
+            category="4 Dynamics",
+            caption="../report/fig11.rst",
+        ),
     log:
         out("logs/dynamics_compare.log"),
     benchmark:

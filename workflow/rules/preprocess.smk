@@ -8,7 +8,11 @@ rule screen:
     output:
         scores=out("screen/scores.csv"),
         selected=out("screen/selected.json"),
-        fig10=out("screen/fig10.png"),
+        fig10=report(
+            out("screen/fig10.png"),
+            category="2 Preprocessing",
+            caption="../report/fig10.rst",
+        ),
     log:
         out("logs/screen.log"),
     benchmark:
@@ -33,6 +37,11 @@ rule sdae:
         model=out("sdae/model.pt"),
         codes=out("sdae/codes.parquet"),
         metrics=out("sdae/metrics.json"),
+        reconstruction=report(
+            out("sdae/reconstruction.png"),
+            category="2 Preprocessing",
+            caption="../report/sdae.rst",
+        ),
     log:
         out("logs/sdae.log"),
     benchmark:

@@ -7,7 +7,9 @@ rule som:
         selected=out("screen/selected.json"),
     output:
         contributions=out("som/contributions.csv"),
-        planes=out("som/planes.png"),
+        planes=report(
+            out("som/planes.png"), category="3 Reward", caption="../report/som.rst"
+        ),
     log:
         out("logs/som.log"),
     benchmark:
@@ -33,7 +35,11 @@ rule reward:
     output:
         spec=out("reward/spec.json"),
         baseline=out("reward/operator_baseline.json"),
-        fig=out("reward/operator_reward.png"),
+        fig=report(
+            out("reward/operator_reward.png"),
+            category="3 Reward",
+            caption="../report/reward.rst",
+        ),
     log:
         out("logs/reward.log"),
     benchmark:
