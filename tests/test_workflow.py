@@ -32,10 +32,12 @@ def snakemake(*args, timeout=600) -> subprocess.CompletedProcess:
     )
 
 
-def test_dry_run_of_the_default_config():
-    res = snakemake("-n")
+def test_dry_run_of_the_default_config(tmp_path):
+    res = snakemake("-n", "--config", f"results={tmp_path / 'results'}")  # as on a fresh clone
     assert res.returncode == 0, res.stderr
-    assert "ingest" in res.stdout
+    for rule in ("simulate", "ingest", "screen", "sdae", "som", "reward", "dynamics", "dynamics_compare"):
+        assert f"rule {rule}:" in res.stdout
+    assert not (tmp_path / "results").exists()  # a dry run writes nothing
 
 
 def test_bad_config_stops_before_any_job(tmp_path):
