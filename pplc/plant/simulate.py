@@ -11,8 +11,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from pplc.channels import SAFETY_CONCERNS
+from pplc.io import atomic_path, write_csv, write_parquet
 from pplc.plant.core import ALARM_OUTPUTS, Plant
 from pplc.plant.instruments import CHANNEL_NAMES, CHANNELS, channel_table
 from pplc.plant.operator import ANCHOR, FLUSH, STEP_STOP, Operator
@@ -209,27 +208,6 @@ def summarize(sim: Simulation, params: PlantParams | None = None) -> dict:
 
 
 # ------------------------------------------------------------------ writing
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-def _atomic(path: Path, write) -> None:
-    """Write via a temporary file in the same folder, then rename (no half-written outputs)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; use the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_raw(outdir, hours: float, seed: int, plant_config: dict | None = None) -> dict:
     """Simulate and write ``logs.parquet``, ``channels.csv``, ``fig9.png``, ``subsystems/<name>.png``.
 
@@ -241,14 +219,13 @@ def write_raw(outdir, hours: float, seed: int, plant_config: dict | None = None)
     params = PlantParams.from_config(plant_config)
     sim = run_simulation(hours, seed, params)
     out = Path(outdir)
-    _atomic(out / "logs.parquet", lambda p: sim.logs.to_parquet(p, index=False, engine="pyarrow"))
-    _atomic(out / "channels.csv", lambda p: sim.channels.to_csv(p, index=False))
-    _atomic(out / "fig9.png", lambda p: figures.fig9(sim.logs, p))
+    write_parquet(out / "logs.parquet", sim.logs)
+    write_csv(out / "channels.csv", sim.channels)
+    with atomic_path(out / "fig9.png") as tmp:
+        figures.fig9(sim.logs, tmp)
     for sub in sim.channels["subsystem"].unique():
-        _atomic(
-            out / "subsystems" / f"{sub}.png",
-            lambda p, sub=sub: figures.subsystem_figure(sim.logs, sim.channels, sub, p),
-        )
+        with atomic_path(out / "subsystems" / f"{sub}.png") as tmp:
+            figures.subsystem_figure(sim.logs, sim.channels, sub, tmp)
     summary = summarize(sim, params)
     summary["seconds_total"] = round(time.perf_counter() - t0, 3)
     json.dumps(summary)  # must be JSON-able
