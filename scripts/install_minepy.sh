@@ -13,27 +13,30 @@ if "$PY" -c "import minepy" 2>/dev/null; then
   echo "minepy: already installed"
   exit 0
 fi
-NUMPY=$("$PY" -c "import numpy; print(numpy.__version__)")
+NUMPY=$("$PY" -c "import numpy; print(numpy.__version__)" 2>/dev/null) \
+  || { echo "minepy: FAILED at step: read the numpy version of $VENV (install environment.txt first)" >&2; exit 1; }
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
+LOG="$WORK/build.log"
 step() { echo "minepy: $*"; }
-fail() { echo "minepy: FAILED at step: $*" >&2; exit 1; }
+# On failure, show what the failing command printed, then name the step.
+fail() { tail -n 30 "$LOG" >&2 2>/dev/null; echo "minepy: FAILED at step: $*" >&2; exit 1; }
 step "creating build venv"
-python3 -m venv "$WORK/bvenv" || fail "create build venv"
+python3 -m venv "$WORK/bvenv" >"$LOG" 2>&1 || fail "create build venv"
 step "installing build tools (numpy==$NUMPY, Cython 3, setuptools<70)"
-"$WORK/bvenv/bin/pip" install -q "numpy==$NUMPY" "cython>=3,<4" "setuptools<70" wheel \
+"$WORK/bvenv/bin/pip" install -q "numpy==$NUMPY" "cython>=3,<4" "setuptools<70" wheel >"$LOG" 2>&1 \
   || fail "install build tools"
 step "downloading sdist minepy==1.2.6"
-(cd "$WORK" && bvenv/bin/pip download -q 2>/dev/null --no-deps --no-binary :all: --no-build-isolation minepy==1.2.6 -d .) \
-  || fail "download sdist"
-tar -xzf "$WORK/minepy-1.2.6.tar.gz" -C "$WORK" || fail "unpack sdist"
+(cd "$WORK" && bvenv/bin/pip download -q --no-deps --no-binary :all: --no-build-isolation minepy==1.2.6 -d .) \
+  >"$LOG" 2>&1 || fail "download sdist"
+tar -xzf "$WORK/minepy-1.2.6.tar.gz" -C "$WORK" >"$LOG" 2>&1 || fail "unpack sdist"
 step "regenerating minepy/mine.c with Cython 3"
-(cd "$WORK/minepy-1.2.6" && ../bvenv/bin/cython minepy/mine.pyx >/dev/null 2>&1) || fail "cython mine.pyx"
+(cd "$WORK/minepy-1.2.6" && ../bvenv/bin/cython minepy/mine.pyx) >"$LOG" 2>&1 || fail "cython mine.pyx"
 step "building wheel"
 (cd "$WORK/minepy-1.2.6" && ../bvenv/bin/pip wheel -q --no-build-isolation --no-deps . -w "$WORK/wheels") \
-  || fail "build wheel"
+  >"$LOG" 2>&1 || fail "build wheel"
 step "installing wheel"
-"$VENV/bin/pip" install -q --no-deps "$WORK"/wheels/minepy-*.whl || fail "install wheel"
+"$VENV/bin/pip" install -q --no-deps "$WORK"/wheels/minepy-*.whl >"$LOG" 2>&1 || fail "install wheel"
 "$PY" -c "import minepy; m = minepy.MINE(alpha=0.6, c=15, est='mic_approx'); import numpy as np; x = np.arange(100.0); m.compute_score(x, x ** 2); assert abs(m.mic() - 1) < 1e-9" \
   || fail "import check"
 step "installed"
