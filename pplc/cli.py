@@ -142,7 +142,7 @@ def cmd_sdae(args) -> dict:
     from pplc.sdae import run_sdae
 
     params = _params(args.params)
-    threads = args.threads or params.pop("threads", 1)
+    threads = args.threads or params.get("threads", 1)
     params.pop("threads", None)
     return run_sdae(
         args.clean / "logs.parquet",

@@ -39,7 +39,6 @@ reconstruction on held-out data; ``run_sdae`` adds the same metrics for PCA to
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -50,7 +49,7 @@ import pandas as pd
 import torch
 from torch import nn
 
-from pplc.io import atomic_path, save_figure, write_csv, write_json, write_parquet
+from pplc.io import atomic_path, read_json, save_figure, write_csv, write_json, write_parquet
 from pplc.metrics import METRIC_NAMES, per_column, regression_metrics
 from pplc.seeding import torch_session
 
@@ -417,25 +416,8 @@ def decode(model: SDAE, codes) -> np.ndarray:
 # --------------------------------------------------------------------------- #
 # the stage
 # --------------------------------------------------------------------------- #
-_UNIT_SUFFIXES = (  # name suffix → unit, for figures when no channel table is at hand
-    ("_pct", "%"),
-    ("_kpa", "kPa"),
-    ("_bar", "bar"),
-    ("_m_min", "m/min"),
-    ("_m_s", "m/s"),
-    ("_m3_h", "m³/h"),
-    ("_t_m3", "t/m³"),
-    ("_rpm", "rpm"),
-    ("_kw", "kW"),
-    ("_kn", "kN"),
-    ("_deg", "°"),
-    ("_degc", "°C"),
-    ("_a", "A"),
-    ("_m", "m"),
-)
-
-
 def _units(channels: Sequence[str], table: Path | None) -> dict[str, str]:
+    """Units from the channel table ingest writes beside the clean logs (the one source of units)."""
     units: dict[str, str] = {}
     if table is not None and Path(table).exists():
         try:
@@ -444,10 +426,7 @@ def _units(channels: Sequence[str], table: Path | None) -> dict[str, str]:
                 units = {str(n): str(u) for n, u in zip(t["name"], t["unit"]) if isinstance(u, str) and u}
         except Exception:  # a figure label is not worth failing the stage for
             units = {}
-    for c in channels:
-        if c not in units:
-            units[c] = next((u for s, u in _UNIT_SUFFIXES if c.lower().endswith(s)), "")
-    return units
+    return {c: units.get(c, "") for c in channels}
 
 
 def _plot_reconstruction(path, time_min, actual, sdae, pca, channels, why, units, r2, title, code_dim):
@@ -546,7 +525,7 @@ def run_sdae(
     torch.use_deterministic_algorithms(True)
     torch.set_num_threads(max(1, int(threads)))
 
-    selected = json.loads(Path(selected_json).read_text())
+    selected = read_json(selected_json)
     target, action = selected["target"], selected["action"]
     channels = [c for c in selected["channels"] if c != action]
     if len(channels) < len(selected["channels"]):
