@@ -144,16 +144,19 @@ def cmd_sdae(args) -> dict:
     params = _params(args.params)
     threads = args.threads or params.get("threads", 1)
     params.pop("threads", None)
-    return run_sdae(
-        args.clean / "logs.parquet",
-        args.selected,
-        args.outdir,
-        params,
-        seed=args.seed,
-        threads=threads,
-        train_fraction=args.train_fraction,
-        log=_log,
-    )
+    try:
+        return run_sdae(
+            args.clean / "logs.parquet",
+            args.selected,
+            args.outdir,
+            params,
+            seed=args.seed,
+            threads=threads,
+            train_fraction=args.train_fraction,
+            log=_log,
+        )
+    except KeyError as exc:  # an unknown hyper-parameter
+        raise UserInputError(str(exc.args[0])) from None
 
 
 def cmd_dynamics(args) -> dict:
