@@ -1,45 +1,22 @@
-"""Exact Maximal Information Coefficient (MIC), value for value as minepy, but faster.
+"""Compiled kernels of :mod:`pplc.mic`: minepy's ApproxMaxMI, same numbers, faster.
 
-What MIC is
------------
-For two channels ``x`` and ``y`` of ``n`` samples, place an ``nx × ny`` grid on the
-scatter plot and read the mutual information of the cell frequencies,
+Everything here is compiled by numba (``cache=True``, ``nogil=True``, no fast-math) and
+works on plain integer and float arrays prepared by :mod:`pplc.mic`; nothing here checks
+its inputs. The numbers are minepy 1.2.6's (``libmine/mine.c``): the same partitions, the
+same entropy formulas evaluated with the same floating-point operations in the same order
+(per entry), the same normalisation, the same ``NaN`` behaviour on constant inputs.
 
-    I_G(X;Y) = Σ_ij p_ij log(p_ij / (p_i· p_·j))                  (source study, eq. 3)
+Contents, bottom-up:
 
-The characteristic matrix holds, for every grid shape with ``nx·ny < B(n) = n^alpha``,
-the best ``I`` over all placements of the grid lines normalised by ``log min(nx, ny)``;
-MIC is its largest entry                                             (source study, eq. 4)
-
-    MIC(X;Y) = max_{nx·ny < B(n)}  max_G I_G(X;Y) / log min(nx, ny).
-
-The value lies in [0, 1]; natural logarithms are used throughout (the base cancels).
-
-Algorithm
----------
-The maximisation over all grids is intractable; like minepy (Albanese et al. 2013) we
-use Reshef et al.'s (2011) ApproxMaxMI heuristic, in minepy's ``est="mic_approx"``
-flavour and with minepy's exact arithmetic:
-
-1. for each number of rows ``ny = 2, 3, ...`` one axis (first ``y``) is equipartitioned
-   into ``ny`` rows (``EquipartitionYAxis``: tied values never split, rows are closed
-   greedily at the count closest to the running target size);
-2. the other axis is cut into *clumps* (maximal runs of consecutive points in the same row;
-   a run of tied values spread over several rows is one clump of its own) and, when there
-   are more than ``k = c·nx_max`` clumps, merged into ``k`` *superclumps* by the same
-   equipartition (``GetClumpsPartition`` / ``GetSuperclumpsPartition``);
-3. ``OptimizeXAxis``: a dynamic programme over superclump boundaries finds, for every
-   number of columns ``l = 2..nx_max``, the column placement of largest mutual information:
-   ``I[t][l] = H(Q) + max_s (c_s/c_t)(I[s][l-1] - H(Q)) - ((c_t-c_s)/c_t) H(<c_s,c_t>, Q)``;
-4. the same is done with the roles of ``x`` and ``y`` swapped, the two characteristic
-   matrices are merged entry by entry (larger wins, as minepy's ``MAX``) and MIC is the
-   largest entry.
-
-The numbers are minepy 1.2.6's (``libmine/mine.c``): the same partitions, the same
-entropy formulas evaluated with the same floating-point operations in the same order
-(per entry), the same normalisation ``log min(l, q)`` with ``q`` the number of rows actually
-obtained, the same ``NaN`` behaviour on constant inputs.  Results agree with minepy to the
-last bit in the tests; the tolerance promised is 1e-9.
+* exact arithmetic: :func:`_fmax` and :func:`_fma` (LLVM intrinsics) and :func:`_qdiv`
+  (correctly rounded integer division without the divider; proof in its docstring);
+* partitions: :func:`_tie_runs`, :func:`_equipartition_runs` (``EquipartitionYAxis``),
+  :func:`_equipartitions` (all row counts of one axis at once);
+* ``OptimizeXAxis`` (:func:`_optimize_x_axis`) and its inner loops;
+* one orientation of the characteristic matrix (:func:`_half_matrix`: clumps,
+  superclumps, cumulative histogram, ``OptimizeXAxis`` per row count), the merge of the
+  two orientations (:func:`_combine`) and one channel against a prepared target
+  (:func:`_pair`).
 
 What was changed for speed
 --------------------------
@@ -47,49 +24,46 @@ minepy spends nearly all of its time in ``OptimizeXAxis``: a triple loop over
 ``l ≤ nx``, ``t ≤ p``, ``s ≤ t`` with ``p`` up to ``c·(nx+1)`` superclumps (≈ 4,500 at
 n = 43,200, alpha 0.6, c 15), reading the ``HP2Q[s][t]`` table down a column (one cache
 line per element), dividing twice per element and branching on the running maximum;
-then the same for the other orientation.  This module, compiled with numba
-(``cache=True``, ``nogil=True``, no fast-math), keeps every value but
+then the same for the other orientation.  These kernels keep every value but
 
-* hoists what depends on ``(s, t)`` alone out of the loop over ``l``: ``c_s/c_t`` and
+* hoist what depends on ``(s, t)`` alone out of the loop over ``l``: ``c_s/c_t`` and
   ``((c_t-c_s)/c_t)·HP2Q[s][t]`` are formed once per ``(s, t)`` (the same operations on the
   same operands, hence the same roundings) instead of once per ``(s, t, l)``;
-* processes the superclump boundaries ``t`` in blocks of 16 whose rows of those tables stay
+* process the superclump boundaries ``t`` in blocks of 16 whose rows of those tables stay
   in cache while every column count ``l`` sweeps over them, with ``I[·][l-1] - H(Q)`` stored
   contiguously, so the inner loop is a unit-stride multiply, subtract and maximum, run for
   four ``t`` at once;
-* takes a plain maximum instead of "keep the first strictly larger ``F``": every ``F`` it
+* take a plain maximum instead of "keep the first strictly larger ``F``": every ``F`` it
   could keep is the same number, so the result is unchanged, and the loop vectorises (the
   maximum is ``llvm.maxnum`` with no-NaN / no-signed-zero flags on that one call; no NaN
   reaches it and the sign of a zero maximum cannot reach a score);
-* builds ``HP2Q[·][t]`` and the two-column entropies of Algorithm 2 (line 5) for all ``s`` at
+* build ``HP2Q[·][t]`` and the two-column entropies of Algorithm 2 (line 5) for all ``s`` at
   once, row by row of the cumulative histogram (so each entry is summed in minepy's
   order), sharing one look-up of ``log(count)`` between them; logarithms of integer counts
-  come from a table filled by the C library's own ``log`` (through ``math.log``), as in
-  minepy;
-* replaces the divisions of integer counts by one of them (``a / b``) with a reciprocal and
+  come from a table filled by the C library's own ``log`` (through ``math.log``, see
+  ``pplc.mic._logs_upto``), as in minepy;
+* replace the divisions of integer counts by one of them (``a / b``) with a reciprocal and
   an FMA correction step (:func:`_qdiv`) that returns the correctly rounded quotient, i.e.
   the very double that IEEE division gives (proved in its docstring for b < 2**48, checked
   exhaustively for all 0 ≤ a ≤ b ≤ 180,000 and in the tests); the divider was the
   bottleneck of those tables;
-* works on runs of tied values instead of single points for the partitions and reuses
-  what depends on the target alone (sort order, tie runs, its equipartitions) across the
-  channels of :func:`mic_many`, which also spreads channels over threads (the compiled
-  kernels release the GIL; each channel is computed by the same serial code, so the values
-  do not depend on ``n_jobs``).
+* work on runs of tied values instead of single points for the partitions, so that what
+  depends on the target alone (sort order, tie runs, its equipartitions) can be computed
+  once and reused across the channels of :func:`pplc.mic.mic_many`; the kernels release
+  the GIL, so that function can spread channels over threads.
 
-At n = 43,200 (alpha 0.6, c 15) a pair takes 1-3 s of one core where minepy takes 15-95 s
-(about 29× the throughput per core on the benchmark's 8 channels, identical values); time
-grows about as n^1.5-1.9 (the DP is O(B³) = O(n^(3·alpha))). See ``benchmarks/bench_mic.py``.
+For a reviewer
+--------------
+Bit-for-bit agreement with minepy rests on three places above all: :func:`_qdiv` (the
+proof), the ``nnan nsz`` flags of :func:`_fmax` (why they cannot change a score), and the
+order of summation in :func:`_optimize_x_axis` (rows of ``Q`` outermost, as minepy). The
+tests compare with minepy itself (``tests/test_mic.py``).
 
-``mic_approx`` only (not ``mic_e``), and only MIC (not MAS/MEV/MCN/TIC), are provided.
+All kernels, the intrinsics included, live in this one file on purpose: numba's on-disk
+cache (``cache=True``) is invalidated by a change to the file that defines a function,
+not by a change to a function it calls from another file, so splitting the arithmetic off
+would let an edit there be masked by stale cached callers.
 """
-
-from __future__ import annotations
-
-import math
-import threading
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor, as_completed
 
 import numba as nb
 import numpy as np
@@ -97,14 +71,15 @@ from llvmlite import ir
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["mic", "mic_many", "characteristic_matrix"]
-
 _DBL_MAX = np.finfo(np.float64).max
 _T_BLOCK = 16  # superclump boundaries t processed together in OptimizeXAxis
 
 _jit = nb.njit(cache=True, nogil=True, error_model="numpy", fastmath=False)
 
 
+# ---------------------------------------------------------------------------
+# exact arithmetic
+# ---------------------------------------------------------------------------
 @intrinsic
 def _fmax(typingctx, a, b):
     """max(a, b) of two non-NaN doubles as ``llvm.maxnum`` (lets the max-reduction vectorise).
@@ -137,48 +112,26 @@ def _fma(typingctx, a, b, c):
     return sig, codegen
 
 
-# ---------------------------------------------------------------------------
-# log table: log(k) for integer counts k, evaluated by the C library's log()
-# (CPython's math.log calls it), so that every logarithm equals minepy's.
-# ---------------------------------------------------------------------------
-_log_lock = threading.Lock()
-_log_table = np.zeros(1, dtype=np.float64)
+@_jit
+def _qdiv(a, b, rb):
+    """a / b, bit for bit, for integer-valued a, b (0 ≤ a ≤ b < 2**48), given rb = 1.0 / b.
 
-
-def _logs_upto(n: int) -> np.ndarray:
-    """``t[k] = log(k)`` for ``k = 1..n`` and ``t[0] = 0`` (minepy's convention for empty cells)."""
-    global _log_table
-    with _log_lock:
-        if _log_table.shape[0] <= n:
-            m = max(n + 1, 2 * _log_table.shape[0])
-            t = np.empty(m, dtype=np.float64)
-            t[0] = 0.0
-            t[1:] = [math.log(float(k)) for k in range(1, m)]
-            _log_table = t
-        return _log_table
+    One correction step (Markstein): q0 = a·rb is within 2 ulp of a/b, the residual
+    r = a − q0·b is an integer multiple of ulp(q0) below 2**53 of them, so the FMA gives it
+    exactly, and q0 + r·rb lies within 2**-51 ulp of a/b.  An integer quotient a/b is either
+    representable or at least ulp/(4b) away from every rounding midpoint, so the final FMA
+    rounds to the correctly rounded quotient: the same double as the IEEE division that
+    minepy performs.  (Also checked exhaustively for all 0 ≤ a ≤ b ≤ 180,000 and on random
+    pairs up to 2**40; see tests.)  Three multiply-adds instead of a division: the divider
+    is the bottleneck of the entropy tables otherwise.
+    """
+    q0 = a * rb
+    r = _fma(-q0, b, a)
+    return _fma(r, rb, q0)
 
 
 # ---------------------------------------------------------------------------
-# parameters, as init_score() in mine.c
-# ---------------------------------------------------------------------------
-def _grid_params(n: int, alpha: float, c: float) -> tuple[int, np.ndarray, np.ndarray]:
-    """(number of rows of the characteristic matrix, m[i], k[i]) as minepy's init_score."""
-    if 0.0 < alpha <= 1.0:
-        B = max(math.pow(float(n), alpha), 4.0)
-    elif alpha >= 4.0:
-        B = min(alpha, float(n))
-    else:
-        raise ValueError("alpha must be in (0.0, 1.0] or >= 4.0")
-    if not c > 0.0:
-        raise ValueError("c must be > 0.0")
-    nrows = max(int(math.floor(B / 2.0)), 2) - 1
-    m = np.array([int(math.floor(B / float(i + 2))) - 1 for i in range(nrows)], dtype=np.int64)
-    k = np.array([max(int(c * float(mi + 1)), 1) for mi in m], dtype=np.int64)
-    return nrows, m, k
-
-
-# ---------------------------------------------------------------------------
-# compiled kernels
+# partitions: tie runs and EquipartitionYAxis
 # ---------------------------------------------------------------------------
 @_jit
 def _tie_runs(sorted_vals):
@@ -250,24 +203,9 @@ def _equipartitions(lens, n, nrows):
     return starts[:o].copy(), offs, qs
 
 
-@_jit
-def _qdiv(a, b, rb):
-    """a / b, bit for bit, for integer-valued a, b (0 ≤ a ≤ b < 2**48), given rb = 1.0 / b.
-
-    One correction step (Markstein): q0 = a·rb is within 2 ulp of a/b, the residual
-    r = a − q0·b is an integer multiple of ulp(q0) below 2**53 of them, so the FMA gives it
-    exactly, and q0 + r·rb lies within 2**-51 ulp of a/b.  An integer quotient a/b is either
-    representable or at least ulp/(4b) away from every rounding midpoint, so the final FMA
-    rounds to the correctly rounded quotient: the same double as the IEEE division that
-    minepy performs.  (Also checked exhaustively for all 0 ≤ a ≤ b ≤ 180,000 and on random
-    pairs up to 2**40; see tests.)  Three multiply-adds instead of a division: the divider
-    is the bottleneck of the entropy tables otherwise.
-    """
-    q0 = a * rb
-    r = _fma(-q0, b, a)
-    return _fma(r, rb, q0)
-
-
+# ---------------------------------------------------------------------------
+# OptimizeXAxis (Algorithm 2 of Reshef et al.; mine.c) and its inner loops
+# ---------------------------------------------------------------------------
 @_jit
 def _row_max(a, j, g):
     """max_s a[s]·j[s] − g[s]: the inner loop of Algorithm 2, lines 10-17, for one t."""
@@ -517,6 +455,9 @@ def _optimize_x_axis(cz, cumz, q, p, x, n, logt, score):
         score[i - 2] = Ip[i] / (li if li < lq else lq)
 
 
+# ---------------------------------------------------------------------------
+# the characteristic matrix of one pair
+# ---------------------------------------------------------------------------
 @_jit
 def _half_matrix(starts_a, offs_a, qs_a, run_a_of_b, b_lens, n, m, kk, logt):
     """One orientation: rows of axis a equipartitioned, axis b optimised.
@@ -636,132 +577,3 @@ def _pair(x, y_order, y_rank, y_lens, y_run_of, y_starts, y_offs, y_qs, m, kk, l
         run_x_of_y[j] = x_run_of[x_rank[y_order[j]]]
     S2 = _half_matrix(x_starts, x_offs, x_qs, run_x_of_y, y_lens, n, m, kk, logt)
     return _combine(S1, S2, m)
-
-
-# ---------------------------------------------------------------------------
-# Python API
-# ---------------------------------------------------------------------------
-def _as_vector(a, name: str) -> np.ndarray:
-    v = np.ascontiguousarray(a, dtype=np.float64)
-    if v.ndim != 1:
-        raise ValueError(f"{name} must be 1-D, got shape {v.shape}")
-    return v
-
-
-class _Target:
-    """What depends on the target (and n, alpha, c) alone; shared by all channels."""
-
-    def __init__(self, y: np.ndarray, alpha: float, c: float):
-        n = y.shape[0]
-        if n < 4:
-            raise ValueError(f"MIC needs at least 4 samples, got {n}")
-        if np.isnan(y).any():
-            raise ValueError("y contains NaN; drop those rows first")
-        self.n = n
-        _, self.m, self.k = _grid_params(n, float(alpha), float(c))
-        self.logt = _logs_upto(n)
-        self.order = np.argsort(y, kind="mergesort").astype(np.int64)
-        self.rank = np.empty(n, dtype=np.int64)
-        self.rank[self.order] = np.arange(n, dtype=np.int64)
-        self.lens, self.run_of = _tie_runs(y[self.order])
-        self.starts, self.offs, self.qs = _equipartitions(self.lens, n, self.m.shape[0])
-
-    def score(self, x: np.ndarray) -> tuple[np.ndarray, float]:
-        if x.shape[0] != self.n:
-            raise ValueError(f"length mismatch: x has {x.shape[0]} samples, y has {self.n}")
-        if np.isnan(x).any():
-            raise ValueError("x contains NaN; drop those rows first")
-        M, best = _pair(
-            x,
-            self.order,
-            self.rank,
-            self.lens,
-            self.run_of,
-            self.starts,
-            self.offs,
-            self.qs,
-            self.m,
-            self.k,
-            self.logt,
-        )
-        return M, float(best)
-
-
-def characteristic_matrix(x, y, alpha: float = 0.6, c: float = 15) -> np.ndarray:
-    """minepy's characteristic matrix, as its ``get_score()`` (padded with NaN to a 2-D array).
-
-    ``M[i, j]`` is the best normalised MI of grids with ``y`` cut into ``i+2`` rows and ``x``
-    into ``j+2`` columns (over both orientations), for ``(i+2)(j+2) ≤ B``; entries outside
-    that limit are NaN (and so are minepy's entries for a constant ``y``).
-    """
-    xv, yv = _as_vector(x, "x"), _as_vector(y, "y")
-    if xv.shape[0] != yv.shape[0]:
-        raise ValueError(f"length mismatch: x has {xv.shape[0]} samples, y has {yv.shape[0]}")
-    return _Target(yv, alpha, c).score(xv)[0]
-
-
-def mic(x, y, alpha: float = 0.6, c: float = 15) -> float:
-    """MIC of ``x`` and ``y``, equal to minepy's ``MINE(alpha, c, est="mic_approx")``.
-
-    ``alpha`` in (0, 1] gives ``B = max(n**alpha, 4)``, ``alpha >= 4`` gives
-    ``B = min(alpha, n)``; ``c`` bounds the superclumps to ``c·(columns)``. Raises
-    ``ValueError`` on NaN, on unequal lengths and on fewer than 4 samples.
-    """
-    xv, yv = _as_vector(x, "x"), _as_vector(y, "y")
-    if xv.shape[0] != yv.shape[0]:
-        raise ValueError(f"length mismatch: x has {xv.shape[0]} samples, y has {yv.shape[0]}")
-    return _Target(yv, alpha, c).score(xv)[1]
-
-
-def mic_many(
-    X,
-    y,
-    alpha: float = 0.6,
-    c: float = 15,
-    n_jobs: int = 1,
-    progress: Callable[[int, int], None] | None = None,
-) -> np.ndarray:
-    """MIC of every column of ``X`` (n × k) against ``y`` (n); returns k values.
-
-    The target's sort order, tie runs and equipartitions are computed once. ``n_jobs``
-    threads score channels concurrently (``-1``: all cores); each value is computed by the
-    same serial code, so results do not depend on ``n_jobs``. ``progress(done, total)``
-    is called (from the calling thread) after each channel.
-    """
-    Xa = np.asarray(X, dtype=np.float64)
-    if Xa.ndim == 1:
-        Xa = Xa[:, None]
-    if Xa.ndim != 2:
-        raise ValueError(f"X must be 2-D (n × k), got shape {Xa.shape}")
-    yv = _as_vector(y, "y")
-    if Xa.shape[0] != yv.shape[0]:
-        raise ValueError(f"length mismatch: X has {Xa.shape[0]} rows, y has {yv.shape[0]}")
-    k = Xa.shape[1]
-    target = _Target(yv, alpha, c)
-    cols = [np.ascontiguousarray(Xa[:, j]) for j in range(k)]
-    for j, col in enumerate(cols):
-        if np.isnan(col).any():
-            raise ValueError(f"X column {j} contains NaN; drop those rows first")
-    out = np.empty(k, dtype=np.float64)
-    if n_jobs is None or n_jobs == 0:
-        n_jobs = 1
-    if n_jobs < 0:
-        import os
-
-        n_jobs = max(1, (os.cpu_count() or 1) + 1 + n_jobs)
-    n_jobs = min(int(n_jobs), max(k, 1))
-    if n_jobs <= 1:
-        for j, col in enumerate(cols):
-            out[j] = target.score(col)[1]
-            if progress is not None:
-                progress(j + 1, k)
-        return out
-    with ThreadPoolExecutor(max_workers=n_jobs) as pool:
-        futures = {pool.submit(target.score, col): j for j, col in enumerate(cols)}
-        done = 0
-        for fut in as_completed(futures):
-            out[futures[fut]] = fut.result()[1]
-            done += 1
-            if progress is not None:
-                progress(done, k)
-    return out
