@@ -19,8 +19,11 @@ monitoring logs contain:
    seconds after repair is dropped rather than allowed to cut that much of the
    series (a stuck attitude sensor should not cost hours of dredging data);
 7. rows still incomplete are removed and the series is split into segments at
-   every cut; segments shorter than ``min_segment_s`` are dropped. Later stages
-   never learn across a segment boundary (column ``segment``).
+   every cut; segments shorter than ``min_segment_s`` are dropped;
+8. the data facts every later stage reads are decided here, once
+   (:mod:`pplc.runs`): ``split`` (the first ``train_fraction`` of the clean
+   rows train, the rest is held out) and ``run`` (a contiguous 1 Hz stretch
+   within one segment and one split). Later stages never learn across a run.
 
 Everything is validated before anything is written; a user mistake raises
 :class:`pplc.io.UserInputError` naming the file, column and row (1-based data
@@ -32,14 +35,18 @@ from __future__ import annotations
 import difflib
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from pplc.channels import CHANNEL_TABLE_COLUMNS, SAFETY_CONCERNS
-from pplc.io import UserInputError, write_csv, write_json, write_parquet
+from pplc.channels import CHANNEL_TABLE_COLUMNS, SAFETY_CONCERNS, Roles, read_channel_table
+from pplc.config import shared
+from pplc.io import UserInputError, read_table, write_csv, write_json, write_parquet
+from pplc.params import param
+from pplc.runs import chronological_split, run_ids
+from pplc.stage import Input, Stage, StageResult
 
 #: Channels with at most this many distinct values (status flags, modes) are
 #: neither spike-filtered nor checked for sticking.
@@ -49,37 +56,77 @@ FLAG_MAX_LEVELS = 10
 STUCK_MIN_CHANGE_SHARE = 0.5
 
 
-@dataclass
-class Roles:
-    """Which column plays which part."""
-
-    timestamp: str
-    target: str
-    action: str
-    safety: dict[str, str] = field(default_factory=dict)  # concern -> column
-
-    def columns(self) -> list[str]:
-        return [self.target, self.action, *self.safety.values()]
-
-    def as_dict(self) -> dict:
-        return {
-            "timestamp": self.timestamp,
-            "target": self.target,
-            "action": self.action,
-            "safety": dict(self.safety),
-        }
+def _role(concern: str | None, what: str):
+    path = f"data.safety.{concern}" if concern else f"data.{what}"
+    return param(None, f"{what} column (default: from the channel table's roles)", config=path)
 
 
-@dataclass
-class IngestParams:
-    max_interp_s: int = 30
-    min_segment_s: int = 120
-    hampel_half_window: int = 5
-    hampel_n_sigma: float = 5.0
-    hampel_min_share: float = 0.1
-    stuck_run_s: int = 120
-    max_nan_fraction: float = 0.01
-    min_rows: int = 40
+@dataclass(frozen=True)
+class Params:
+    """Cleaning of the raw monitoring logs (source §5.1)."""
+
+    timestamp: str = param("timestamp", "timestamp column", config="data.timestamp")
+    target: str | None = _role(None, "target")
+    action: str | None = _role(None, "action")
+    density: str | None = _role("density", "density (safety)")
+    cutter_current: str | None = _role("cutter_current", "cutter motor current (safety)")
+    pump_current: str | None = _role("pump_current", "underwater-pump motor current (safety)")
+    vacuum: str | None = _role("vacuum", "suction vacuum (safety)")
+    velocity: str | None = _role("velocity", "flow velocity (safety)")
+    max_interp_s: int = param(
+        30,
+        "NaN gaps up to this many seconds are interpolated; longer ones cut the series.",
+        minimum=0,
+        maximum=3600,
+    )
+    min_segment_s: int = param(120, "Segments shorter than this after cutting are dropped.", minimum=1)
+    hampel_half_window: int = param(
+        5, "Half window (samples) of the Hampel spike filter.", minimum=1, maximum=600
+    )
+    hampel_n_sigma: float = param(
+        5.0,
+        "A sample further than this many robust sigmas from the rolling median is a spike.",
+        exclusive_minimum=0,
+    )
+    hampel_min_share: float = param(
+        0.1,
+        "...and further than this share of the channel's 1-99 % range: small moves of quantised or "
+        "stepped signals are not spikes.",
+        minimum=0,
+        maximum=1,
+    )
+    stuck_run_s: int = param(
+        120,
+        "A run of identical values this long in a channel that otherwise changes most seconds is a stuck "
+        "sensor; it is masked and repaired like a gap.",
+        minimum=2,
+    )
+    max_nan_fraction: float = param(
+        0.01,
+        "A non-role channel still missing more than this share of seconds after repair is dropped instead "
+        "of cutting that many rows out of every channel.",
+        minimum=0,
+        maximum=1,
+    )
+    window: int = shared("window")
+    train_fraction: float = shared("train_fraction")
+
+    def roles(self) -> Roles | None:
+        """The roles named in the parameters, or None when target and action are not both given."""
+        if not (self.target and self.action):
+            return None
+        safety = {c: getattr(self, c) for c in SAFETY_CONCERNS if getattr(self, c)}
+        return Roles(timestamp=self.timestamp, target=self.target, action=self.action, safety=safety)
+
+    def cleaning(self) -> dict:
+        """The cleaning parameters (what report.json records)."""
+        names = ("max_interp_s", "min_segment_s", "hampel_half_window", "hampel_n_sigma")
+        names += ("hampel_min_share", "stuck_run_s", "max_nan_fraction", "window", "train_fraction")
+        return {n: getattr(self, n) for n in names}
+
+
+#: Fewest rows a log may have, whatever the window and split.
+MIN_ROWS = 40
 
 
 def min_rows_for(window: int, train_fraction: float) -> int:
@@ -90,37 +137,6 @@ def min_rows_for(window: int, train_fraction: float) -> int:
 # ---------------------------------------------------------------------------
 # Reading and validation
 # ---------------------------------------------------------------------------
-
-
-def read_table(path) -> pd.DataFrame:
-    """Read a CSV or Parquet file; anything else is a user error."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserInputError("file not found", file=path)
-    with open(path, "rb") as fh:
-        head = fh.read(4)
-    if not head:
-        raise UserInputError("file is empty", file=path)
-    if head == b"PAR1" or path.suffix.lower() in (".parquet", ".pq"):
-        try:
-            return pd.read_parquet(path)
-        except Exception as exc:
-            raise UserInputError(
-                f"not a readable Parquet file ({exc.__class__.__name__})", file=path
-            ) from None
-    if path.suffix.lower() not in (".csv", ".txt", ".tsv", ""):
-        raise UserInputError(f"not a CSV or Parquet file (suffix '{path.suffix}')", file=path)
-    try:
-        sample = open(path, encoding="utf-8").read(4096)
-    except UnicodeDecodeError:
-        raise UserInputError("not a CSV or Parquet file (binary content)", file=path) from None
-    sep = "\t" if path.suffix.lower() == ".tsv" or sample.count("\t") > sample.count(",") else ","
-    try:
-        return pd.read_csv(path, sep=sep, low_memory=False)
-    except pd.errors.EmptyDataError:
-        raise UserInputError("file is empty", file=path) from None
-    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
-        raise UserInputError(f"not a readable CSV file: {str(exc).splitlines()[0]}", file=path) from None
 
 
 def _require_column(df: pd.DataFrame, name: str, role: str, path) -> None:
@@ -307,13 +323,9 @@ def interpolate_short_gaps(x: np.ndarray, max_gap: int) -> tuple[np.ndarray, int
 
 
 def _channel_table(table_path, kept: list[str], roles: Roles) -> pd.DataFrame:
-    """The channel table of the kept channels, roles filled in from ``roles``."""
+    """The channel table of the kept channels, roles and concerns set from ``roles``."""
     if table_path is not None:
-        table = read_table(table_path)
-        missing = [c for c in ("name",) if c not in table.columns]
-        if missing:
-            raise UserInputError("channel table has no 'name' column", file=table_path, column="name")
-        table = table.set_index("name").reindex(kept).reset_index()
+        table = read_channel_table(table_path).frame.reindex(kept).rename_axis("name").reset_index()
     else:
         table = pd.DataFrame({"name": kept})
     for col in CHANNEL_TABLE_COLUMNS:
@@ -336,42 +348,26 @@ def _channel_table(table_path, kept: list[str], roles: Roles) -> pd.DataFrame:
     return table[list(CHANNEL_TABLE_COLUMNS)]
 
 
-def roles_from_table(table_path) -> Roles:
-    """Roles read from a channel table (``role`` and ``concern`` columns), timestamp 'timestamp'."""
-    table = read_table(table_path)
-    for col in ("name", "role"):
-        if col not in table.columns:
-            raise UserInputError("channel table lacks this column", file=table_path, column=col)
-    role = table.set_index("name")["role"].fillna("")
-    concern = table.set_index("name")["concern"].fillna("") if "concern" in table.columns else None
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``ingest``: clean ``inputs["logs"]`` into ``logs.parquet``, ``channels.csv``, ``report.json``.
 
-    def only(r):
-        names = list(role.index[role == r])
-        if len(names) != 1:
-            raise UserInputError(
-                f"expected exactly one channel with role '{r}', found {len(names)}", file=table_path
-            )
-        return names[0]
-
-    safety = {}
-    if concern is not None:
-        safety = {c: n for n, c in concern.items() if c in SAFETY_CONCERNS}
-    return Roles(timestamp="timestamp", target=only("target"), action=only("action"), safety=safety)
-
-
-def ingest(
-    logs_path,
-    outdir,
-    roles: Roles,
-    params: IngestParams | None = None,
-    channels_path=None,
-    log=print,
-) -> dict:
-    """Clean ``logs_path`` into ``outdir/logs.parquet``, ``channels.csv`` and ``report.json``.
-
-    Returns ``{"metrics", "params", "artifacts"}`` for tracking.
+    The roles come from ``params`` (target and action named) or else from the
+    ``role``/``concern`` columns of ``inputs["channels"]``. ``logs.parquet``
+    holds ``timestamp``, ``segment``, ``split``, ``run`` (:mod:`pplc.runs`) and
+    the kept channels.
     """
-    p = params or IngestParams()
+    roles = params.roles()
+    channels_path = inputs.get("channels")
+    if roles is None:
+        if channels_path is None:
+            raise UserInputError("give --target and --action, or a channel table with --channels")
+        roles = read_channel_table(channels_path).roles(timestamp=params.timestamp)
+    return ingest(inputs["logs"], outdir, roles, params, channels_path=channels_path, log=log)
+
+
+def ingest(logs_path, outdir, roles: Roles, p: Params, channels_path=None, log=print) -> StageResult:
+    """Clean ``logs_path`` given the ``roles`` of its columns (see :func:`run`)."""
+    min_rows = max(MIN_ROWS, min_rows_for(p.window, p.train_fraction))
     path = Path(logs_path)
     df = read_table(path)
     if len(df) == 0:
@@ -386,9 +382,9 @@ def ingest(
         (c, f"safety ({k})") for k, c in roles.safety.items()
     ]:
         _require_column(df, name, role, path)
-    if len(df) < p.min_rows:
+    if len(df) < min_rows:
         raise UserInputError(
-            f"{len(df)} rows, but the configured window and split need at least {p.min_rows}", file=path
+            f"{len(df)} rows, but the configured window and split need at least {min_rows}", file=path
         )
     ts = parse_timestamps(df[roles.timestamp], path, roles.timestamp)
     values, dropped = to_numeric_frame(df, roles, path)
@@ -441,24 +437,28 @@ def ingest(
         segments.append({"segment": k, "start": str(t0 + pd.Timedelta(seconds=int(grid[s]))), "rows": int(n)})
     keep = segment >= 0
     rows_out = int(keep.sum())
-    if rows_out < p.min_rows:
+    if rows_out < min_rows:
         raise UserInputError(
             f"after cleaning only {rows_out} usable rows remain in segments of at least "
-            f"{p.min_segment_s} s; at least {p.min_rows} are needed",
+            f"{p.min_segment_s} s; at least {min_rows} are needed",
             file=path,
         )
     incomplete_by_channel = {
         str(c): int(values[c].isna().sum()) for c in values.columns if values[c].isna().any()
     }
 
+    # The data facts, decided here once (pplc.runs): chronological split and contiguous runs.
+    split = chronological_split(rows_out, p.train_fraction)
     meta = pd.DataFrame(
         {
             "timestamp": (t0 + pd.to_timedelta(grid[keep], unit="s")).astype("datetime64[ns]"),
             "segment": segment[keep],
+            "split": split,
+            "run": run_ids(segment[keep], split),
         }
     )
     clean = pd.concat([meta, values.loc[keep].reset_index(drop=True)], axis=1)
-    kept = [c for c in clean.columns if c not in ("timestamp", "segment")]
+    kept = [c for c in clean.columns if c not in meta.columns]
     table = _channel_table(channels_path, kept, roles)
 
     report = {
@@ -472,12 +472,18 @@ def ingest(
         "channels_out": len(kept),
         "roles": roles.as_dict(),
         "segments": segments,
+        "split": {
+            "train_fraction": p.train_fraction,
+            "train_rows": int((split == "train").sum()),
+            "test_rows": int((split == "test").sum()),
+        },
+        "runs": int(meta["run"].iloc[-1]) + 1,
         "rows_removed_incomplete": int((~complete).sum()),
         "rows_removed_short_segments": int(complete.sum() - rows_out),
         "incomplete_seconds_by_channel": incomplete_by_channel,
         "dropped": dropped,
         "repairs": repairs,
-        "params": p.__dict__,
+        "params": p.cleaning(),
     }
     outdir = Path(outdir)
     write_parquet(outdir / "logs.parquet", clean)
@@ -488,15 +494,30 @@ def ingest(
         f"({len(dropped)} dropped)"
     )
     totals = {k: sum(r[k] for r in repairs.values()) for k in ("spikes", "stuck", "interpolated")}
-    return {
-        "metrics": {
+    return StageResult(
+        metrics={
             "rows_in": rows_in,
             "rows_out": rows_out,
             "segments": len(segments),
+            "runs": report["runs"],
+            "train_rows": report["split"]["train_rows"],
+            "test_rows": report["split"]["test_rows"],
             "channels_out": len(kept),
             "channels_dropped": len(dropped),
             **{f"repaired_{k}": v for k, v in totals.items()},
         },
-        "params": p.__dict__,
-        "artifacts": [outdir / "report.json", outdir / "channels.csv"],
-    }
+        params={"roles": roles.as_dict()},
+        artifacts=[outdir / "report.json", outdir / "channels.csv"],
+    )
+
+
+STAGE = Stage(
+    name="ingest",
+    help="clean raw logs (CSV/Parquet) into 1 Hz runs with a chronological split (source §5.1)",
+    inputs={
+        "logs": Input("raw logs, CSV or Parquet"),
+        "channels": Input("channel table CSV (roles, units, alarms)", optional=True),
+    },
+    params=Params,
+    run=run,
+)

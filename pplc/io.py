@@ -1,4 +1,4 @@
-"""File helpers shared by every stage: atomic writes and user-facing errors.
+"""File helpers shared by every stage: user-facing errors, reading users' tables, atomic writes.
 
 Outputs are written to a temporary file beside the destination and renamed
 into place, so an interrupted or failed job never leaves a half-written file.
@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
+import secrets
 from contextlib import contextmanager
 from pathlib import Path
 
 
-class UserInputError(Exception):
+class UserInputError(ValueError):
     """A mistake in what the user handed in (file, column, value, config).
 
-    The CLI prints it as one line and exits non-zero, without a traceback.
+    The CLI prints it as one line and exits with status 2, without a
+    traceback. Anything else raised inside a stage is a bug and keeps its
+    traceback.
     """
 
     def __init__(self, message: str, *, file=None, column=None, row=None):
@@ -27,36 +29,78 @@ class UserInputError(Exception):
             parts.append(f"column '{column}'")
         if row is not None:
             parts.append(f"row {row}")
-        prefix = ": ".join([", ".join(parts)]) if parts else ""
+        prefix = ", ".join(parts)
         super().__init__(f"{prefix}: {message}" if prefix else message)
         self.file, self.column, self.row = file, column, row
 
 
+def read_table(path):
+    """Read a user's CSV or Parquet file; anything else is a :class:`UserInputError`."""
+    import pandas as pd
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserInputError("file not found", file=path)
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if not head:
+        raise UserInputError("file is empty", file=path)
+    if head[:4] == b"PAR1" or path.suffix.lower() in (".parquet", ".pq"):
+        try:
+            return pd.read_parquet(path)
+        except Exception as exc:  # pyarrow raises many types for a damaged file
+            raise UserInputError(
+                f"not a readable Parquet file ({exc.__class__.__name__})", file=path
+            ) from None
+    if path.suffix.lower() not in (".csv", ".txt", ".tsv", ""):
+        raise UserInputError(f"not a CSV or Parquet file (suffix '{path.suffix}')", file=path)
+    try:
+        sample = head.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        if exc.start < len(head) - 4:  # not just a multi-byte character cut at the end of the sample
+            raise UserInputError("not a CSV or Parquet file (binary content)", file=path) from None
+        sample = head[: exc.start].decode("utf-8")
+    sep = "\t" if path.suffix.lower() == ".tsv" or sample.count("\t") > sample.count(",") else ","
+    try:
+        return pd.read_csv(path, sep=sep, low_memory=False)
+    except pd.errors.EmptyDataError:
+        raise UserInputError("file is empty", file=path) from None
+    except (pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise UserInputError(f"not a readable CSV file: {str(exc).splitlines()[0]}", file=path) from None
+
+
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside ``path``; rename it onto ``path`` on success."""
+    """Yield a fresh temporary path beside ``path``; rename it onto ``path`` on success.
+
+    The temporary file is created with mode 0666 filtered by the process
+    umask (by the OS, so the umask is never changed, which would race with
+    other threads), i.e. the usual mode of a new file.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
+    while True:
+        tmp = path.parent / f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+            break
+        except FileExistsError:  # pragma: no cover - 32 random bits collided
+            continue
     try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600 files; give the usual mode
+        yield tmp
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
+def write_text(path, text: str) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
 
 
 def write_json(path, obj) -> None:
-    with atomic_path(path) as tmp:
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n")
+    write_text(path, json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n")
 
 
 def read_json(path):
@@ -74,12 +118,13 @@ def write_csv(path, df, **kwargs) -> None:
 
 
 def save_figure(path, fig, dpi: int = 120) -> None:
-    """Save a matplotlib figure atomically and close it."""
-    import matplotlib.pyplot as plt
-
+    """Save a matplotlib figure atomically (made with :func:`pplc.plots.subplots` or pyplot)."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=Path(path).suffix.lstrip(".") or "png")
-    plt.close(fig)
+    if getattr(fig, "number", None) is not None:  # a pyplot figure: release it
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
 
 
 def _json_default(o):

@@ -58,3 +58,17 @@ def per_column(y_true, y_pred) -> dict[str, np.ndarray]:
 def regression_metrics(y_true, y_pred) -> dict[str, float]:
     """Eq. 25-28 averaged uniformly over columns, as plain floats."""
     return {k: float(np.mean(v)) for k, v in per_column(y_true, y_pred).items()}
+
+
+def pearson(X, y) -> np.ndarray:
+    """Pearson's r (source eq. 2), ``r = cov(x, y) / (σ_x σ_y)``, of every column of ``X`` with ``y``.
+
+    A constant column (or a constant ``y``) gets 0.
+    """
+    X = _as_2d(X)
+    y = np.asarray(y, dtype=float)
+    Xc = X - X.mean(axis=0)
+    yc = y - y.mean()
+    num = Xc.T @ yc
+    den = np.sqrt((Xc**2).sum(axis=0) * (yc**2).sum())
+    return np.divide(num, den, out=np.zeros(X.shape[1]), where=den > 0)

@@ -18,8 +18,13 @@ kept only for that reason. The action is never part of the state: it is the
 controller's input and is carried alongside.
 
 MIC is the expensive part, so it runs over the rule's threads and each
-channel's value is cached under ``screen/cache/`` keyed by a hash of the data
-and the settings: an interrupted run resumes where it stopped.
+channel's value is cached in the scratch folder the rule hands in (``--cache``,
+``results/cache/screen``), keyed by a hash of the data, the settings and the
+backend: an interrupted run resumes where it stopped.
+
+Roles (target, action, safety channels) come from the clean channel table
+(:func:`pplc.channels.read_channel_table`), the training rows from the
+``split`` column that ingest decided (:mod:`pplc.runs`).
 """
 
 from __future__ import annotations
@@ -28,23 +33,46 @@ import hashlib
 import json
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
 
-from pplc.io import read_json, save_figure, write_csv, write_json
+from pplc.channels import read_channel_table
+from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json
+from pplc.metrics import pearson
+from pplc.params import param
+from pplc.plots import subplots
+from pplc.runs import FACT_COLUMNS, read_clean_logs, train_part
+from pplc.stage import Input, Stage, StageResult
 
-META_COLUMNS = ("timestamp", "segment")
 
+@dataclass(frozen=True)
+class Params:
+    """Pearson + MIC screening of channels against the target (source §3.1.1)."""
 
-def pearson(X: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """Eq. 2 for every column of ``X`` against ``y`` (0 for a constant column)."""
-    Xc = X - X.mean(axis=0)
-    yc = y - y.mean()
-    num = Xc.T @ yc
-    den = np.sqrt((Xc**2).sum(axis=0) * (yc**2).sum())
-    return np.divide(num, den, out=np.zeros(X.shape[1]), where=den > 0)
+    pearson_threshold: float = param(
+        0.25, "Keep a channel when |Pearson r| (eq. 2) reaches this.", minimum=0, maximum=1
+    )
+    mic_threshold: float = param(
+        0.25, "Keep a channel when its MIC (eq. 4) reaches this.", minimum=0, maximum=1
+    )
+    mic_alpha: float = param(
+        0.6, "Grid bound B = n^alpha (source setting 0.6).", exclusive_minimum=0, maximum=1
+    )
+    mic_c: int = param(15, "Clumps factor c of ApproxMaxMI (source setting 15).", minimum=1)
+    mic_backend: Literal["pplc", "minepy"] = param(
+        "pplc", "pplc.mic (exact, faster) or the minepy reference."
+    )
+    max_drift: float | None = param(
+        1.0,
+        "Beyond the source: reject channels whose block means over the training part vary more than this "
+        "times their within-block std (slow wander: GPS, setpoints); null keeps them.",
+        exclusive_minimum=0,
+    )
+    threads: int = param(2, "Cores the MIC computation uses (the rule's threads).", minimum=1, job=False)
 
 
 def is_counter(X: np.ndarray, tolerance: float = 0.01) -> np.ndarray:
@@ -90,11 +118,11 @@ def _minepy_mic(args) -> float:
     return float(m.mic())
 
 
-def _cache_key(x: np.ndarray, y: np.ndarray, alpha: float, c: int) -> str:
+def _cache_key(x: np.ndarray, y: np.ndarray, alpha: float, c: int, backend: str) -> str:
     h = hashlib.sha256()
     h.update(np.ascontiguousarray(x, dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(y, dtype=np.float64).tobytes())
-    h.update(f"{alpha}:{c}".encode())
+    h.update(f"{alpha}:{c}:{backend}".encode())
     return h.hexdigest()[:20]
 
 
@@ -118,7 +146,7 @@ def mic_scores(
     if cache:
         cache.mkdir(parents=True, exist_ok=True)
     out = np.full(X.shape[1], np.nan)
-    keys = [_cache_key(X[:, j], y, alpha, c) for j in range(X.shape[1])]
+    keys = [_cache_key(X[:, j], y, alpha, c, backend) for j in range(X.shape[1])]
     todo = []
     for j, key in enumerate(keys):
         f = cache / f"{key}.json" if cache else None
@@ -161,15 +189,10 @@ def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: fl
 
     Blue: kept on its scores; orange: kept only because it is a safety channel; grey: rejected.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     s = scores.assign(best=np.maximum(scores["pearson"].abs(), scores["mic"]))
     s = s.sort_values("best", ascending=False).reset_index(drop=True)
     n = len(s)
-    fig, axes = plt.subplots(2, 1, figsize=(max(8, 0.13 * n + 2), 7.5), sharex=True)
+    fig, axes = subplots(2, 1, figsize=(max(8, 0.13 * n + 2), 7.5), sharex=True)
     x = np.arange(n)
     colors = np.where(s["kept"], "tab:blue", "lightgray").astype(object)
     colors[s["channel"].isin(list(safety_only)).to_numpy()] = "tab:orange"
@@ -193,49 +216,38 @@ def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: fl
     return fig
 
 
-def run_screen(
-    clean_dir,
-    outdir,
-    *,
-    pearson_threshold: float = 0.25,
-    mic_threshold: float = 0.25,
-    mic_alpha: float = 0.6,
-    mic_c: int = 15,
-    mic_backend: str = "pplc",
-    max_drift: float | None = 1.0,
-    train_fraction: float = 0.8,
-    threads: int = 1,
-    log=print,
-) -> dict:
-    """Score and select channels from ``clean_dir`` (ingest's output) into ``outdir``."""
-    clean_dir, outdir = Path(clean_dir), Path(outdir)
-    logs = pd.read_parquet(clean_dir / "logs.parquet")
-    roles = read_json(clean_dir / "report.json")["roles"]
-    target, action = roles["target"], roles["action"]
-    safety = [c for c in roles["safety"].values() if c in logs.columns]
-    candidates = [c for c in logs.columns if c not in (*META_COLUMNS, target, action)]
-    n_train = int(len(logs) * train_fraction)
-    train = logs.iloc[:n_train]
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``screen``: score and select the channels of the clean logs (``inputs["logs"]``)."""
+    p, outdir = params, Path(outdir)
+    logs = read_clean_logs(inputs["logs"])
+    table = read_channel_table(inputs["channels"])
+    target, action, roles_safety = table.target, table.action, table.safety
+    safety = [c for c in roles_safety.values() if c in logs.columns]
+    candidates = [c for c in logs.columns if c not in (*FACT_COLUMNS, target, action)]
+    if not candidates:
+        raise UserInputError("no channel besides the target and the action to screen", file=inputs["logs"])
+    train = train_part(logs)
+    n_train = len(train)
     X = train[candidates].to_numpy(dtype=np.float64)
     y = train[target].to_numpy(dtype=np.float64)
-    log(f"screen: {len(candidates)} candidate channels, {n_train} training rows, MIC backend {mic_backend}")
+    log(f"screen: {len(candidates)} candidate channels, {n_train} training rows, MIC backend {p.mic_backend}")
 
     r = pearson(X, y)
     m = mic_scores(
         X,
         y,
         candidates,
-        alpha=mic_alpha,
-        c=mic_c,
-        backend=mic_backend,
+        alpha=p.mic_alpha,
+        c=p.mic_c,
+        backend=p.mic_backend,
         threads=threads,
-        cache_dir=outdir / "cache",
+        cache_dir=inputs.get("cache"),
         log=log,
     )
     counter = is_counter(X)
     drift = drift_ratio(X)
-    drifting = drift > max_drift if max_drift is not None else np.zeros(len(candidates), bool)
-    related = (np.abs(r) >= pearson_threshold) | (m >= mic_threshold)
+    drifting = drift > p.max_drift if p.max_drift is not None else np.zeros(len(candidates), bool)
+    related = (np.abs(r) >= p.pearson_threshold) | (m >= p.mic_threshold)
     scores = pd.DataFrame(
         {
             "channel": candidates,
@@ -254,34 +266,40 @@ def run_screen(
         "target": target,
         "action": action,
         "channels": [target, *kept],
-        "safety": roles["safety"],
+        "safety": roles_safety,
         "kept_for_safety_only": forced,
         "rejected_counters": [c for c, k in zip(candidates, counter) if k],
         "rejected_drifting": [c for c, d, rel in zip(candidates, drifting, related) if d and rel],
         "n_candidates": len(candidates),
         "n_kept": len(kept),
         "n_train": n_train,
-        "thresholds": {"pearson": pearson_threshold, "mic": mic_threshold},
-        "mic": {"alpha": mic_alpha, "c": mic_c, "est": "mic_approx", "backend": mic_backend},
+        "thresholds": {"pearson": p.pearson_threshold, "mic": p.mic_threshold},
+        "mic": {"alpha": p.mic_alpha, "c": p.mic_c, "est": "mic_approx", "backend": p.mic_backend},
     }
     write_csv(outdir / "scores.csv", scores)
     write_json(outdir / "selected.json", selected)
-    save_figure(outdir / "fig10.png", plot_fig10(scores, pearson_threshold, mic_threshold, forced))
+    save_figure(outdir / "fig10.png", plot_fig10(scores, p.pearson_threshold, p.mic_threshold, forced))
     log(f"screen: kept {len(kept)} of {len(candidates)} channels ({len(forced)} only as safety channels)")
-    return {
-        "metrics": {
+    return StageResult(
+        metrics={
             "n_candidates": len(candidates),
             "n_kept": len(kept),
             "n_kept_for_safety_only": len(forced),
         },
-        "params": {
-            "pearson_threshold": pearson_threshold,
-            "mic_threshold": mic_threshold,
-            "mic_alpha": mic_alpha,
-            "mic_c": mic_c,
-            "mic_backend": mic_backend,
-            "max_drift": max_drift,
-            "selected": json.dumps(kept),
-        },
-        "artifacts": [outdir / "scores.csv", outdir / "selected.json", outdir / "fig10.png"],
-    }
+        params={"selected": json.dumps(kept)},
+        artifacts=[outdir / "scores.csv", outdir / "selected.json", outdir / "fig10.png"],
+    )
+
+
+STAGE = Stage(
+    name="screen",
+    help="Pearson + MIC screening of channels (source §3.1.1, Fig. 10)",
+    inputs={
+        "logs": Input("ingest's clean logs.parquet"),
+        "channels": Input("ingest's channels.csv (roles)"),
+        "cache": Input("folder of cached MIC values (resume)", scratch=True),
+    },
+    params=Params,
+    run=run,
+    threads=True,
+)

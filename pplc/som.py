@@ -34,32 +34,47 @@ Contributions are non-negative and sum to 1; ``rank`` 1 is the largest.
 velocity falls), and ``data_pearson`` is the plain Pearson correlation of the
 channel with the target on the training rows, for comparison.
 
-Stage ``run_som`` writes ``som/contributions.csv`` and ``som/planes.png``
-(component planes of the target and the top channels, and the U-matrix).
+The stage (:func:`run`) writes ``som/contributions.csv`` and
+``som/planes.png`` (component planes of the target and the top channels, and
+the U-matrix). Roles and units come from the clean channel table, the training
+rows from ingest's ``split``.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import pandas as pd
 
+from pplc.channels import read_channel_table
 from pplc.io import UserInputError, read_json, save_figure, write_csv
+from pplc.metrics import pearson
+from pplc.params import param
+from pplc.plots import subplots
+from pplc.runs import read_clean_logs
+from pplc.stage import Input, Stage, StageResult
 
-#: Defaults of ``run_som``'s ``params`` (every key may be overridden).
-DEFAULT_PARAMS: dict = {
-    "rows": 12,  # grid height
-    "cols": 12,  # grid width
-    "sigma": 3.0,  # initial neighbourhood radius in nodes (eq. 12)
-    "learning_rate": 0.5,  # initial η (eq. 13)
-    "iterations": 20000,  # single-sample updates (eq. 13)
-    "decay_function": "asymptotic_decay",  # η(t), σ(t) = x0 / (1 + 2t/T)
-    "normalization": "zscore",  # "zscore" or "minmax", training-row statistics
-    "max_rows": 20000,  # training rows used at most (seeded subsample)
-    "top_k": 7,  # channels shown in planes.png and reported as metrics
-}
+
+@dataclass(frozen=True)
+class Params:
+    """Self-organising map over the selected channels (source §4.3.1, eq. 11-13, Table 3)."""
+
+    rows: int = param(12, "Grid height (nodes).", minimum=2)
+    cols: int = param(12, "Grid width (nodes).", minimum=2)
+    sigma: float = param(3.0, "Initial Gaussian neighbourhood radius in nodes (eq. 12).", exclusive_minimum=0)
+    learning_rate: float = param(0.5, "Initial learning rate (eq. 13).", exclusive_minimum=0)
+    iterations: int = param(20000, "Single-sample updates.", minimum=1)
+    decay_function: Literal["asymptotic_decay", "inverse_decay_to_zero", "linear_decay_to_zero"] = param(
+        "asymptotic_decay", "MiniSom's decay of learning rate and radius."
+    )
+    normalization: Literal["zscore", "minmax"] = param("zscore", "Per-channel scaling from training rows.")
+    max_rows: int = param(20000, "Training rows used at most (seeded subsample).", minimum=10)
+    top_k: int = param(7, "Channels shown in planes.png and logged as metrics.", minimum=1)
+
 
 _CHUNK = 8192
 
@@ -243,18 +258,13 @@ def contribution_degrees(planes: np.ndarray, hits: np.ndarray, target_index: int
 # --------------------------------------------------------------------------- #
 def plot_planes(som: SOM, names: list[str], table: pd.DataFrame, target: str, units: dict, top_k: int):
     """Component planes of the target and the ``top_k`` channels, plus the U-matrix and hits."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     planes = som.component_planes(physical=True)
     top = list(table["channel"].head(top_k))
     shown = [target, *top]
     n_panels = len(shown) + 1
     ncols = min(4, n_panels)
     nrows = int(np.ceil(n_panels / ncols))
-    fig, axes = plt.subplots(nrows, ncols, figsize=(3.4 * ncols, 3.2 * nrows), squeeze=False)
+    fig, axes = subplots(nrows, ncols, figsize=(3.4 * ncols, 3.2 * nrows), squeeze=False)
     by_name = table.set_index("channel")
     for ax, name in zip(axes.flat, shown):
         j = names.index(name)
@@ -293,75 +303,37 @@ def plot_planes(som: SOM, names: list[str], table: pd.DataFrame, target: str, un
 # --------------------------------------------------------------------------- #
 # stage
 # --------------------------------------------------------------------------- #
-def _units(clean_dir: Path) -> dict:
-    path = clean_dir / "channels.csv"
-    if not path.exists():
-        return {}
-    table = pd.read_csv(path)
-    return {str(n): ("" if pd.isna(u) else str(u)) for n, u in zip(table["name"], table["unit"])}
-
-
-def _role_table(clean_dir: Path, selected: dict) -> tuple[dict, dict]:
-    """Channel -> role and channel -> concern, from channels.csv when present, else selected.json."""
-    role, concern = {}, {}
-    path = clean_dir / "channels.csv"
-    if path.exists():
-        t = pd.read_csv(path, keep_default_na=False)
-        for _, r in t.iterrows():
-            role[str(r["name"])] = str(r.get("role", "") or "")
-            concern[str(r["name"])] = str(r.get("concern", "") or "")
-    for c, ch in (selected.get("safety") or {}).items():
-        role.setdefault(ch, "safety")
-        if not concern.get(ch):
-            concern[ch] = c
-    role[selected["target"]] = "target"
-    return role, concern
-
-
-def run_som(
-    clean_dir,
-    selected_json,
-    outdir,
-    params: dict | None = None,
-    seed: int = 0,
-    train_fraction: float = 0.8,
-    log=print,
-) -> dict:
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
     """Stage ``som``: train the SOM on the training rows, rank the channels (Table 3).
 
     Writes ``outdir/contributions.csv`` (channel, contribution, rank,
     plane_correlation, similarity, data_pearson, role, concern; sorted by
     contribution, descending; the target is not listed) and
-    ``outdir/planes.png``. ``params`` overrides :data:`DEFAULT_PARAMS`.
-    Returns ``{"metrics", "params", "artifacts"}``.
+    ``outdir/planes.png``.
     """
-    p = {**DEFAULT_PARAMS, **(params or {})}
-    unknown = sorted(set(p) - set(DEFAULT_PARAMS))
-    if unknown:
-        raise UserInputError(f"unknown som parameters {unknown}; known: {list(DEFAULT_PARAMS)}")
-    if not 0 < train_fraction < 1:
-        raise ValueError(f"train_fraction must lie in (0, 1), got {train_fraction}")
-    clean_dir, outdir = Path(clean_dir), Path(outdir)
-    selected = read_json(selected_json)
-    target, action = selected["target"], selected.get("action")
+    p, outdir = params, Path(outdir)
+    selected = read_json(inputs["selected"])
+    table = read_channel_table(inputs["channels"])
+    target, action = table.target, table.action
     names = [c for c in selected["channels"] if c != action]
     if target not in names:
         names = [target, *names]
     if len(names) < 2:
-        raise UserInputError("the SOM needs the target and at least one more channel", file=selected_json)
-    logs = pd.read_parquet(clean_dir / "logs.parquet")
+        raise UserInputError(
+            "the SOM needs the target and at least one more channel", file=inputs["selected"]
+        )
+    logs = read_clean_logs(inputs["logs"])
     missing = [c for c in names if c not in logs.columns]
     if missing:
-        raise UserInputError(f"selected channels missing from the clean logs: {missing}", file=clean_dir)
-    if "timestamp" in logs.columns and not logs["timestamp"].is_monotonic_increasing:
-        logs = logs.sort_values("timestamp", kind="stable").reset_index(drop=True)
+        raise UserInputError(f"selected channels missing from the clean logs: {missing}", file=inputs["logs"])
     X = logs[names].to_numpy(dtype=float)
-    n_train = int(len(X) * train_fraction)
+    train = logs["split"].to_numpy() == "train"
+    n_train = int(train.sum())
     if n_train < 2 or len(X) - n_train < 1:
-        raise UserInputError(f"too few rows ({len(X)}) for a {train_fraction:.0%} chronological split")
-    X_train, X_test = X[:n_train], X[n_train:]
+        raise UserInputError(f"too few rows ({n_train} train, {len(X) - n_train} held out) for the SOM")
+    X_train, X_test = X[train], X[~train]
     rng = np.random.default_rng(seed)
-    max_rows = int(p["max_rows"])
+    max_rows = p.max_rows
     if n_train > max_rows:
         idx = np.sort(rng.choice(n_train, size=max_rows, replace=False))
         X_fit = X_train[idx]
@@ -369,18 +341,18 @@ def run_som(
     else:
         X_fit = X_train
     log(
-        f"som: {p['rows']}×{p['cols']} map, {len(names)} channels, {len(X_fit)} rows, "
-        f"{p['iterations']} iterations, {p['normalization']} normalisation"
+        f"som: {p.rows}×{p.cols} map, {len(names)} channels, {len(X_fit)} rows, "
+        f"{p.iterations} iterations, {p.normalization} normalisation"
     )
 
     som = SOM(
-        rows=p["rows"],
-        cols=p["cols"],
-        sigma=p["sigma"],
-        learning_rate=p["learning_rate"],
-        iterations=p["iterations"],
-        decay_function=p["decay_function"],
-        normalization=p["normalization"],
+        rows=p.rows,
+        cols=p.cols,
+        sigma=p.sigma,
+        learning_rate=p.learning_rate,
+        iterations=p.iterations,
+        decay_function=p.decay_function,
+        normalization=p.normalization,
         seed=seed,
     )
     som.fit(X_fit, reference=X_train)  # normalised by all training rows, trained on the (sub)sample
@@ -389,34 +361,30 @@ def run_som(
     ti = names.index(target)
     hits = som.hits(X_fit)
     deg = contribution_degrees(som.component_planes(), hits, ti)
-    yc = X_train[:, ti] - X_train[:, ti].mean()
-    Xc = X_train - X_train.mean(axis=0)
-    den = np.sqrt((Xc**2).sum(axis=0) * (yc**2).sum())
-    data_r = np.divide(Xc.T @ yc, den, out=np.zeros(len(names)), where=den > 0)
-    role, concern = _role_table(clean_dir, selected)
+    data_r = pearson(X_train, X_train[:, ti])
     others = [j for j in range(len(names)) if j != ti]
-    table = pd.DataFrame(
+    ranks = pd.DataFrame(
         {
             "channel": [names[j] for j in others],
             "contribution": deg["contribution"][others],
             "plane_correlation": deg["plane_correlation"][others],
             "similarity": deg["similarity"][others],
             "data_pearson": data_r[others],
-            "role": [role.get(names[j], "") for j in others],
-            "concern": [concern.get(names[j], "") for j in others],
+            "role": [table.role_of(names[j]) for j in others],
+            "concern": [table.concern_of(names[j]) for j in others],
         }
     )
-    table = table.sort_values(["contribution", "channel"], ascending=[False, True], kind="stable")
-    table.insert(2, "rank", np.arange(1, len(table) + 1))
-    table = table.reset_index(drop=True)
+    ranks = ranks.sort_values(["contribution", "channel"], ascending=[False, True], kind="stable")
+    ranks.insert(2, "rank", np.arange(1, len(ranks) + 1))
+    ranks = ranks.reset_index(drop=True)
 
     qe_train = som.quantization_error(X_fit)
     te_train = som.topographic_error(X_fit)
     qe_test = som.quantization_error(X_test)
     te_test = som.topographic_error(X_test)
-    write_csv(outdir / "contributions.csv", table)
-    save_figure(outdir / "planes.png", plot_planes(som, names, table, target, _units(clean_dir), p["top_k"]))
-    top = table.head(p["top_k"])
+    write_csv(outdir / "contributions.csv", ranks)
+    save_figure(outdir / "planes.png", plot_planes(som, names, ranks, target, table.units(names), p.top_k))
+    top = ranks.head(p.top_k)
     log("som: contribution degrees (top):")
     for _, r in top.iterrows():
         log(
@@ -436,8 +404,21 @@ def run_som(
         "nodes_hit_fraction": float((hits > 0).mean()),
         **{f"contribution_{r['channel']}": float(r["contribution"]) for _, r in top.iterrows()},
     }
-    return {
-        "metrics": metrics,
-        "params": {**p, "seed": seed, "train_fraction": train_fraction, "target": target},
-        "artifacts": [outdir / "contributions.csv", outdir / "planes.png"],
-    }
+    return StageResult(
+        metrics=metrics,
+        params={"target": target},
+        artifacts=[outdir / "contributions.csv", outdir / "planes.png"],
+    )
+
+
+STAGE = Stage(
+    name="som",
+    help="SOM indicator extraction, contribution degrees (source §4.3.1, Table 3)",
+    inputs={
+        "logs": Input("ingest's clean logs.parquet"),
+        "selected": Input("screen's selected.json"),
+        "channels": Input("ingest's channels.csv (roles, units)"),
+    },
+    params=Params,
+    run=run,
+)

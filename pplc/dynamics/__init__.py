@@ -50,33 +50,42 @@ The spread is epistemic only; ``predict(..., with_residual=True)`` adds in
 quadrature the ensemble mean's per-code RMS error on training windows (the part
 no member can predict, mostly measurement noise).
 
-Entry points: ``run_dynamics`` (the stage), ``fit_dynamics`` (training on a
-codes frame), ``DynamicsModel`` (``model.pt``; ``predict(history (B, 7, 7),
-action (B,)) → (mean, std)``), ``plot_fig11_compare``.
+Entry points: :mod:`pplc.dynamics.stage` (the stage, ``Params`` in
+:mod:`pplc.dynamics.params`), ``fit_dynamics`` (training on a codes frame),
+``DynamicsModel`` (``model.pt``; ``predict(history (B, 7, 7), action (B,)) →
+(mean, std)``), ``plot_fig11_compare``. The names below are imported lazily,
+so declaring the stage does not load torch.
 """
 
-from pplc.dynamics.data import WindowData, rollout_starts, stack_windows, window_index
-from pplc.dynamics.figures import plot_fig11, plot_fig11_compare
-from pplc.dynamics.model import DynamicsModel
-from pplc.dynamics.network import ARCHS, CNNDynamics, ConvBlock, SoftPool2d
-from pplc.dynamics.stage import run_dynamics
-from pplc.dynamics.train import DEFAULT_PARAMS, defaults, fit_dynamics, member_seeds
+from __future__ import annotations
 
-__all__ = [
-    "ARCHS",
-    "DEFAULT_PARAMS",
-    "CNNDynamics",
-    "ConvBlock",
-    "DynamicsModel",
-    "SoftPool2d",
-    "WindowData",
-    "defaults",
-    "fit_dynamics",
-    "member_seeds",
-    "plot_fig11",
-    "plot_fig11_compare",
-    "rollout_starts",
-    "run_dynamics",
-    "stack_windows",
-    "window_index",
-]
+import importlib
+
+_WHERE = {
+    "WindowData": "data",
+    "rollout_starts": "data",
+    "stack_windows": "data",
+    "window_index": "data",
+    "plot_fig11": "figures",
+    "plot_fig11_compare": "figures",
+    "DynamicsModel": "model",
+    "ARCHS": "network",
+    "CNNDynamics": "network",
+    "ConvBlock": "network",
+    "SoftPool2d": "network",
+    "Params": "params",
+    "HYPER_PARAMETERS": "params",
+    "defaults": "train",
+    "fit_dynamics": "train",
+    "member_seeds": "train",
+    "resolve_params": "train",
+}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(f"pplc.dynamics.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'pplc.dynamics' has no attribute {name!r}")
+
+
+__all__ = sorted(_WHERE)

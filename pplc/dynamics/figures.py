@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pandas as pd
 
+from pplc.plots import subplots
+
 COLORS = {"improved": "C0", "conventional": "C3"}
 
 
@@ -41,21 +43,11 @@ def _style(ax_loss, ax_acc, tol: float | None) -> None:
         ax_acc.set_title(_accuracy_note(tol), fontsize=8.5)
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def plot_fig11(
     curve: pd.DataFrame, arch: str, tol: float, k: int = 1, persistence_accuracy: float | None = None
 ):
     """One architecture: loss (left, log scale) and accuracy (right) per epoch; K > 1: members averaged."""
-    plt = _pyplot()
-    fig, (ax_loss, ax_acc) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax_loss, ax_acc) = subplots(1, 2, figsize=(11, 4.2))
     label = f"{arch} (mean of {k} members)" if k > 1 else arch
     _draw(ax_loss, ax_acc, curve, label, COLORS.get(arch, "C2"))
     if k > 1 and "ensemble_val_accuracy" in curve:
@@ -77,8 +69,7 @@ def plot_fig11_compare(curves: dict[str, pd.DataFrame], tol: float | None = None
     labels the accuracy definition; by default it is read from the frames'
     ``accuracy_tolerance`` column.
     """
-    plt = _pyplot()
-    fig, (ax_loss, ax_acc) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax_loss, ax_acc) = subplots(1, 2, figsize=(11, 4.2))
     for i, (name, curve) in enumerate(curves.items()):
         _draw(ax_loss, ax_acc, curve, name, COLORS.get(name, f"C{i + 4}"))
         if tol is None and "accuracy_tolerance" in curve and len(curve):

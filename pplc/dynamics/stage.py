@@ -2,75 +2,62 @@
 
 from __future__ import annotations
 
-import json
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import pandas as pd
 
-from pplc.dynamics.data import WindowData
-from pplc.dynamics.evaluate import Decoder, one_step, rollouts
-from pplc.dynamics.figures import plot_fig11
-from pplc.dynamics.network import check_arch
-from pplc.dynamics.train import fit_dynamics, resolve_params
-from pplc.io import save_figure, write_csv, write_json
+from pplc.channels import read_channel_table
+from pplc.dynamics.params import Params
+from pplc.io import UserInputError, save_figure, write_csv, write_json
 from pplc.metrics import METRIC_NAMES
-from pplc.seeding import torch_session
+from pplc.stage import Input, Stage, StageResult
 
 CURVE_COLUMNS = ("epoch", "train_loss", "val_loss", "val_accuracy")
 
 
-def run_dynamics(
-    sdae_dir,
-    outdir,
-    arch: str,
-    params: dict | None = None,
-    seed: int = 0,
-    window: int = 7,
-    threads: int = 1,
-    log: Callable[[str], None] = print,
-    action: str | None = None,
-) -> dict:
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
     """Stage ``dynamics`` ``{arch}``: train on the training windows, score the held-out ones.
 
-    Reads ``sdae_dir/codes.parquet`` and ``sdae_dir/model.pt``; ``action`` names
-    the action column (default: ``"action"`` of ``screen/selected.json`` beside
-    ``sdae_dir`` when that file exists, else the one column that is neither a
-    code nor ``timestamp`` / ``segment`` / ``split``, else
-    ``swing_speed_setpoint_m_min``).
+    Reads ``inputs["codes"]`` (``sdae/codes.parquet``, with the runs and the
+    split of the clean logs), ``inputs["sdae"]`` (``sdae/model.pt``, to score
+    after decoding) and the action's name from ``inputs["channels"]``.
     Writes under ``outdir``: ``model.pt`` (``DynamicsModel``), ``metrics.json``,
     ``curve.csv`` (epoch, train_loss, val_loss, val_accuracy, and the ensemble's
-    columns) and ``fig11.png``. ``outdir/checkpoint.pt`` is written after every
-    epoch, resumed from when it matches, and removed at the end. Returns
-    ``{"metrics", "params", "artifacts", "curves"}`` for MLflow; the flat metric
-    names are the same for both architectures, except the ensemble-spread ones
+    columns) and ``fig11.png``. With ``inputs["checkpoint"]`` (a scratch
+    folder) a checkpoint is written there after every epoch, resumed from when
+    it matches, and removed at the end. The flat metric names are the same for
+    both architectures, except the ensemble-spread ones
     (``uncertainty_spearman_*``, ``uncertainty_within_*``, ...) that exist only for K > 1.
     """
+    from pplc.dynamics.data import WindowData
+    from pplc.dynamics.evaluate import Decoder, one_step, rollouts
+    from pplc.dynamics.figures import plot_fig11
+    from pplc.dynamics.train import fit_dynamics, resolve_params
+    from pplc.sdae import SDAE
+    from pplc.seeding import torch_session
+
     t_start = time.perf_counter()
-    check_arch(arch)
+    arch, window = params.arch, params.window
     hp = resolve_params(arch, params)
     K, tol = hp["ensemble"], hp["accuracy_tolerance"]
-    outdir, sdae_dir = Path(outdir), Path(sdae_dir)
-    outdir.mkdir(parents=True, exist_ok=True)
-
-    from pplc.sdae import SDAE
-
-    frame = pd.read_parquet(sdae_dir / "codes.parquet")
-    selected = sdae_dir.parent / "screen" / "selected.json"
-    if action is None and selected.exists():
-        named = json.loads(selected.read_text()).get("action")
-        action = named if named in frame.columns else None
+    outdir = Path(outdir)
+    action = read_channel_table(inputs["channels"]).action
+    frame = pd.read_parquet(inputs["codes"])
+    if action not in frame.columns:
+        raise UserInputError(f"the action channel '{action}' is not in the codes", file=inputs["codes"])
     data = WindowData(frame, window=window, action=action, log=log)
     if len(data.test) < 2:
-        raise ValueError(f"too few held-out windows ({len(data.test)}) of {window} rows")
-    sdae = SDAE.load(sdae_dir / "model.pt")
+        raise UserInputError(
+            f"too few held-out windows ({len(data.test)}) of {window} rows", file=inputs["codes"]
+        )
+    sdae = SDAE.load(inputs["sdae"])
     log(
         f"dynamics {arch}: {len(data.train)} training / {len(data.test)} held-out windows of "
         f"{window}×{data.code_dim} codes, action {data.action!r}; K={K}, {hp['epochs']} epochs, "
         f"{'Adam' if arch == 'improved' else 'SGD'}, {threads} thread(s)"
     )
-    ckpt = outdir / "checkpoint.pt"
+    ckpt = Path(inputs["checkpoint"]) / "checkpoint.pt" if inputs.get("checkpoint") else None
     model, history = fit_dynamics(data, arch, hp, seed=seed, threads=threads, log=log, checkpoint=ckpt)
     model_path = model.save(outdir / "model.pt")
 
@@ -119,7 +106,8 @@ def run_dynamics(
     write_json(metrics_path, metrics_json)
     fig_path = outdir / "fig11.png"
     save_figure(fig_path, plot_fig11(curve, arch, tol, K, one["accuracy"]["persistence"]))
-    ckpt.unlink(missing_ok=True)
+    if ckpt is not None:
+        ckpt.unlink(missing_ok=True)
 
     flat = {k: one[k] for k in METRIC_NAMES}
     flat["accuracy"] = one["accuracy"]["value"]
@@ -156,9 +144,24 @@ def run_dynamics(
         + ", ".join(f"{h}-step rollout R² {roll[str(h)].get('r2', float('nan')):.3f}" for h in hp["horizons"])
         + f"; {train_seconds:.0f} s training, {time.perf_counter() - t_start:.0f} s in all"
     )
-    return {
-        "metrics": flat,
-        "params": {**hp, "arch": arch, "seed": int(seed), "window": int(window), "action": data.action},
-        "artifacts": [str(p) for p in (model_path, metrics_path, curve_path, fig_path)],
-        "curves": {k: [float(r[k]) for r in history] for k in ("train_loss", "val_loss", "val_accuracy")},
-    }
+    return StageResult(
+        metrics=flat,
+        params={"ensemble": K, "action": data.action},
+        artifacts=[model_path, metrics_path, curve_path, fig_path],
+        curves={k: [float(r[k]) for r in history] for k in ("train_loss", "val_loss", "val_accuracy")},
+    )
+
+
+STAGE = Stage(
+    name="dynamics",
+    help="CNN dynamics model, improved or conventional (source §3.2, Table 2)",
+    inputs={
+        "codes": Input("sdae's codes.parquet"),
+        "sdae": Input("sdae's model.pt (to score after decoding)"),
+        "channels": Input("ingest's channels.csv (the action's name)"),
+        "checkpoint": Input("folder for the per-epoch checkpoint (resume)", scratch=True),
+    },
+    params=Params,
+    run=run,
+    threads=True,
+)

@@ -14,56 +14,33 @@ import pandas as pd
 import torch
 import torch.nn.functional as F
 
+from pplc import params as P
 from pplc.dynamics.data import WindowData
 from pplc.dynamics.model import DynamicsModel
 from pplc.dynamics.network import check_arch, make_net
+from pplc.dynamics.params import HYPER_PARAMETERS, Params
 from pplc.io import atomic_path
 from pplc.seeding import torch_session
 
-#: Hyper-parameters ``fit_dynamics`` / ``run_dynamics`` take, with their defaults.
-#: ``ensemble`` is K for ``improved``; ``conventional`` defaults to K = 1 (see ``defaults``).
-DEFAULT_PARAMS: dict = {
-    "epochs": 15,  # passes over the training windows, every member
-    "batch_size": 256,
-    "lr": 3e-3,  # Adam step size (eq. 10), improved
-    "sgd_lr": 0.3,  # SGD step size, conventional (1.0 diverged on the development data)
-    "sgd_momentum": 0.0,  # 0 = plain SGD, the source's baseline
-    "weight_decay": 0.0,  # L2 penalty of either optimiser
-    "channels": [64, 64],  # convolution widths (Table 4)
-    "kernel": 3,  # convolution kernel (square, "same" padding)
-    "pool": 2,  # pooling region (square) and stride, ceil mode
-    "hidden": 128,  # width of the fully connected head
-    "ensemble": 5,  # K members (improved; conventional defaults to 1)
-    "rollout_starts": 200,  # held-out starting points per rollout horizon
-    "horizons": [10, 60, 300],  # rollout horizons [steps; s at 1 Hz]
-    "accuracy_tolerance": 0.1,  # accuracy: every code within this many training stds
-}
-
 
 def defaults(arch: str) -> dict:
-    """The default hyper-parameters of ``arch`` (a fresh copy)."""
+    """The default hyper-parameters of ``arch`` (a fresh dict; the conventional model is one member)."""
+    return resolve_params(arch, {})
+
+
+def resolve_params(arch: str, params: dict | Params | None) -> dict:
+    """The hyper-parameters of ``arch`` as a plain dict (:data:`HYPER_PARAMETERS`).
+
+    ``params`` is a :class:`Params` or a mapping of some of its keys (checked:
+    an unknown key or a bad value is a :class:`~pplc.io.UserInputError`). The
+    conventional baseline is always a single model (``ensemble`` = 1).
+    """
     check_arch(arch)
-    d = json.loads(json.dumps(DEFAULT_PARAMS))
+    if not isinstance(params, Params):
+        params = P.parse(Params, dict(params or {}), "dynamics")
+    hp = {k: v for k, v in P.as_dict(params).items() if k in HYPER_PARAMETERS}
     if arch == "conventional":
-        d["ensemble"] = 1
-    return d
-
-
-def resolve_params(arch: str, params: dict | None) -> dict:
-    """``defaults(arch)`` updated by ``params``; an unknown key raises ``KeyError``."""
-    params = dict(params or {})
-    unknown = sorted(set(params) - set(DEFAULT_PARAMS))
-    if unknown:
-        raise KeyError(f"unknown dynamics parameters {unknown}; known: {list(DEFAULT_PARAMS)}")
-    hp = {**defaults(arch), **params}
-    hp["channels"] = [int(c) for c in hp["channels"]]
-    hp["horizons"] = [int(h) for h in hp["horizons"]]
-    for k in ("epochs", "batch_size", "kernel", "pool", "hidden", "ensemble", "rollout_starts"):
-        hp[k] = int(hp[k])
-    for k in ("lr", "sgd_lr", "sgd_momentum", "weight_decay", "accuracy_tolerance"):
-        hp[k] = float(hp[k])
-    if hp["ensemble"] < 1 or hp["epochs"] < 0 or hp["batch_size"] < 1:
-        raise ValueError("ensemble and batch_size must be at least 1, epochs at least 0")
+        hp["ensemble"] = 1
     return hp
 
 

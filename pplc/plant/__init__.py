@@ -1,40 +1,46 @@
-"""The embedded cutter suction dredger (PLANT.md): logs, ground truth, environment.
+"""The embedded cutter suction dredger (``docs/plant.md``): logs, ground truth, environment.
 
-Public API:
+Public API (imported lazily, so that reading the parameters or declaring the
+``simulate`` stage does not compile the physics):
 
 - :class:`PlantParams` (``PlantParams.from_config(d)``): vessel, soil, operator,
   sensor and environment parameters, the ``plant:`` section of the config;
 - :func:`simulate_logs` ``(hours, seed, params) -> (logs, channels)``;
-- :func:`write_raw` ``(outdir, hours, seed, plant_config) -> summary``;
+- :func:`write_raw` ``(outdir, hours, seed, params) -> (summary, artifacts)``;
 - :class:`CSDPlantEnv`, registered as ``pplc/CSDPlant-v0``;
 - :class:`Operator`, the human-operator model that wrote the logs;
 - :class:`Plant`, the plant object both of them step.
 """
 
-from gymnasium.envs.registration import register, registry
+from __future__ import annotations
 
-from pplc.plant.core import Plant
-from pplc.plant.env import CSDPlantEnv
-from pplc.plant.instruments import CHANNEL_NAMES, channel_table
-from pplc.plant.operator import Operator
-from pplc.plant.params import PlantParams, plant_schema
-from pplc.plant.simulate import run_simulation, simulate_logs, summarize, write_raw
+import importlib
+
+from gymnasium.envs.registration import register, registry
 
 ENV_ID = "pplc/CSDPlant-v0"
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="pplc.plant.env:CSDPlantEnv")
 
-__all__ = [
-    "CHANNEL_NAMES",
-    "CSDPlantEnv",
-    "ENV_ID",
-    "Operator",
-    "Plant",
-    "PlantParams",
-    "channel_table",
-    "plant_schema",
-    "run_simulation",
-    "simulate_logs",
-    "summarize",
-    "write_raw",
-]
+_WHERE = {
+    "Plant": "core",
+    "CSDPlantEnv": "env",
+    "CHANNEL_NAMES": "instruments",
+    "channel_table": "instruments",
+    "Operator": "operator",
+    "PlantParams": "params",
+    "plant_schema": "params",
+    "run_simulation": "simulate",
+    "simulate_logs": "simulate",
+    "summarize": "simulate",
+    "write_raw": "simulate",
+}
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(f"pplc.plant.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'pplc.plant' has no attribute {name!r}")
+
+
+__all__ = ["ENV_ID", *sorted(_WHERE)]

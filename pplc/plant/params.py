@@ -25,8 +25,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+
+from pplc import params as P
+from pplc.params import param, section
 
 #: Standard gravity, m/s² (a physical constant, not a vessel parameter).
 GRAVITY_M_S2 = 9.81
@@ -45,12 +47,12 @@ KEY_SOIL, KEY_EXOGENOUS, KEY_SENSORS, KEY_OPERATOR, KEY_START = 1, 2, 3, 4, 5
 
 
 def _p(default: float | int | bool, lo: float | None, hi: float | None, doc: str):
-    """A leaf parameter: default, inclusive range [lo, hi] and description."""
-    return field(default=default, metadata={"minimum": lo, "maximum": hi, "description": doc})
+    """A leaf parameter: default, inclusive range [lo, hi] and description (:func:`pplc.params.param`)."""
+    return param(default, doc, minimum=lo, maximum=hi)
 
 
 def _section(cls, doc: str):
-    return field(default_factory=cls, metadata={"description": doc})
+    return section(cls, doc)
 
 
 # --------------------------------------------------------------------- vessel
@@ -423,9 +425,10 @@ class PlantParams:
         """Build from a nested dict as in ``plant.schema.yaml``.
 
         Missing keys take the defaults; an unknown key, a wrong type or a value
-        out of its range raises ``ValueError`` naming the key (``plant.a.b``).
+        out of its range raises :class:`~pplc.io.UserInputError` (a ``ValueError``)
+        naming the key (``plant.a.b``).
         """
-        return _from_dict(cls, d or {}, "plant")
+        return P.parse(cls, d or {}, "plant")
 
     def to_dict(self) -> dict:
         """Nested plain dict (the inverse of :meth:`from_config`)."""
@@ -445,51 +448,9 @@ class PlantParams:
         return self.vessel.alarms.velocity_low_ratio * self.critical_velocity_m_s
 
 
-def _from_dict(cls, d: Any, where: str):
-    if not isinstance(d, dict):
-        raise ValueError(f"{where}: expected a mapping, got {type(d).__name__}")
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    for key in d:
-        if key not in names:
-            raise ValueError(f"unknown plant parameter '{where}.{key}' (known: {', '.join(names)})")
-    kwargs = {}
-    for name, f in names.items():
-        if name not in d:
-            continue
-        key = f"{where}.{name}"
-        value = d[name]
-        if f.default_factory is not dataclasses.MISSING:  # a nested section
-            kwargs[name] = _from_dict(f.default_factory, value, key)
-            continue
-        kwargs[name] = _check_leaf(f, value, key)
-    return cls(**kwargs)
-
-
-def _check_leaf(f: dataclasses.Field, value: Any, key: str):
-    default = f.default
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise ValueError(f"plant parameter '{key}' must be a boolean, got {value!r}")
-        return value
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"plant parameter '{key}' must be a number, got {value!r}")
-    if isinstance(default, int):
-        if isinstance(value, float) and not value.is_integer():
-            raise ValueError(f"plant parameter '{key}' must be an integer, got {value!r}")
-        value = int(value)
-    else:
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError(f"plant parameter '{key}' must be finite, got {value!r}")
-    lo, hi = f.metadata.get("minimum"), f.metadata.get("maximum")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise ValueError(f"plant parameter '{key}' = {value!r} is outside [{lo}, {hi}]")
-    return value
-
-
 def plant_schema() -> dict:
     """JSON schema (draft 2020-12) of the ``plant:`` section, from the dataclasses."""
-    schema = _schema_of(PlantParams, PlantParams.__doc__ or "")
+    schema = P.schema(PlantParams)
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": "plant",
@@ -511,36 +472,6 @@ def schema_yaml() -> str:
     import yaml
 
     return SCHEMA_HEADER + yaml.safe_dump(plant_schema(), sort_keys=False, width=100, allow_unicode=True)
-
-
-def _schema_of(cls, description: str) -> dict:
-    props = {}
-    for f in dataclasses.fields(cls):
-        doc = f.metadata.get("description", "")
-        if f.default_factory is not dataclasses.MISSING:
-            props[f.name] = _schema_of(f.default_factory, doc)
-            continue
-        default = f.default
-        if isinstance(default, bool):
-            leaf = {"type": "boolean"}
-        elif isinstance(default, int):
-            leaf = {"type": "integer"}
-        else:
-            leaf = {"type": "number"}
-        if f.metadata.get("minimum") is not None:
-            leaf["minimum"] = f.metadata["minimum"]
-        if f.metadata.get("maximum") is not None:
-            leaf["maximum"] = f.metadata["maximum"]
-        leaf["default"] = default
-        leaf["description"] = doc
-        props[f.name] = leaf
-    return {
-        "type": "object",
-        "description": description.strip(),
-        "additionalProperties": False,
-        "default": {},
-        "properties": props,
-    }
 
 
 if __name__ == "__main__":  # pragma: no cover

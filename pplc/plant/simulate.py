@@ -9,7 +9,6 @@ summary of measured facts.
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, field
@@ -19,7 +18,7 @@ import numpy as np
 import pandas as pd
 
 from pplc.channels import SAFETY_CONCERNS
-from pplc.io import atomic_path, write_csv, write_parquet
+from pplc.io import atomic_path, write_csv, write_json, write_parquet
 from pplc.plant.core import ALARM_OUTPUTS, Plant
 from pplc.plant.instruments import CHANNEL_NAMES, CHANNELS, channel_table
 from pplc.plant.operator import ANCHOR, FLUSH, STEP_STOP, Operator
@@ -208,15 +207,17 @@ def summarize(sim: Simulation, params: PlantParams | None = None) -> dict:
 
 
 # ------------------------------------------------------------------ writing
-def write_raw(outdir, hours: float, seed: int, plant_config: dict | None = None) -> dict:
-    """Simulate and write ``logs.parquet``, ``channels.csv``, ``fig9.png``, ``subsystems/<name>.png``.
+def write_raw(outdir, hours: float, seed: int, params: PlantParams | None = None) -> tuple[dict, list[Path]]:
+    """Simulate and write ``logs.parquet``, ``channels.csv``, ``fig9.png``, ``subsystems/<name>.png``
+    and ``summary.json``.
 
-    Returns the summary dict (:func:`summarize`) plus ``seconds_total``.
+    Returns the summary (:func:`summarize`, plus ``seconds_total``) and the
+    paths of the figures and the summary (MLflow artifacts).
     """
     from pplc.plant import figures
 
     t0 = time.perf_counter()
-    params = PlantParams.from_config(plant_config)
+    params = params or PlantParams()
     sim = run_simulation(hours, seed, params)
     out = Path(outdir)
     write_parquet(out / "logs.parquet", sim.logs)
@@ -228,5 +229,5 @@ def write_raw(outdir, hours: float, seed: int, plant_config: dict | None = None)
             figures.subsystem_figure(sim.logs, sim.channels, sub, tmp)
     summary = summarize(sim, params)
     summary["seconds_total"] = round(time.perf_counter() - t0, 3)
-    json.dumps(summary)  # must be JSON-able
-    return summary
+    write_json(out / "summary.json", summary)
+    return summary, [out / "fig9.png", out / "summary.json", out / "channels.csv"]

@@ -5,14 +5,15 @@ import sys
 from snakemake.exceptions import WorkflowError
 from snakemake.utils import min_version
 
-from pplc.config import config_hash, validate_config
+from pplc import stages
+from pplc.config import config_hash, job_params, validate_config
 from pplc.io import UserInputError
 
 min_version("9.0")
 
 
-# The schema (workflow/schemas/config.schema.yaml) fills in defaults and rejects
-# unknown keys; the message names the offending key.
+# The schema (generated from the stages' Params: workflow/schemas/config.schema.yaml)
+# fills in defaults and rejects unknown keys; the message names the offending key.
 try:
     validate_config(config)
 except UserInputError as exc:
@@ -31,20 +32,53 @@ def out(path):
     return f"{RESULTS}/{path}"
 
 
-def as_json(obj):
-    """A shell-quoted JSON argument (parameters travel to the CLI this way)."""
-    return shlex.quote(json.dumps(obj, sort_keys=True))
+def stage_args(name, outdir, seed=None, **scratch):
+    """The arguments of ``python -m pplc <name>`` for its rule, as a params function.
 
+    Every file the stage reads comes from the rule's ``input:`` (required ones
+    positional, optional ones as ``--name``), in the order the stage declares
+    them; ``scratch`` folders (a resume cache, a checkpoint) are handed in the
+    same way but are not outputs, since Snakemake deletes a job's outputs
+    before it reruns it. The parameters are the stage's keys of the config
+    (wildcards fill those the config does not hold), as one ``--params`` JSON.
+    The MLflow config hash travels through <results>/.mlflow (written by
+    onstart), not as a param: a param would make every config change rerun
+    every rule.
+    """
+    stage = stages.get(name)
 
-def track(rule, wildcards=None):
-    """CLI options that make a job log itself as a child MLflow run."""
-    wc = ",".join(f"{k}={v}" for k, v in (wildcards or {}).items())
-    # The config hash travels through <results>/.mlflow (written by onstart), not
-    # as a param: a param would make every config change rerun every rule.
-    return (
-        f"--track {shlex.quote(RESULTS)} --experiment {shlex.quote(EXPERIMENT)} "
-        f"--rule {rule} --wildcards {shlex.quote(wc)}"
-    )
+    def args(wildcards, input, threads):
+        wc = dict(wildcards.items())
+        words = []
+        options = []
+        for key, spec in stage.inputs.items():
+            if spec.scratch:
+                if key in scratch:
+                    options += [f"--{key}", out(scratch[key].format(**wc))]
+                continue
+            if key not in input.keys():
+                if not spec.optional:
+                    raise WorkflowError(f"rule for stage {name} lacks input '{key}'")
+                continue
+            paths = list(input[key]) if spec.many else [input[key]]
+            if spec.optional or spec.scratch:
+                options += [f"--{key}", *paths]
+            else:
+                words += paths
+        params = json.dumps(job_params(config, name, **wc), sort_keys=True)
+        tag = ",".join(f"{k}={v}" for k, v in wc.items())
+        words += [out(outdir.format(**wc)), *options]
+        words += [
+            "--seed",
+            str(config["seed"] if seed is None else seed),
+            "--threads",
+            str(threads),
+        ]
+        words += ["--params", params, "--track", RESULTS, "--experiment", EXPERIMENT]
+        words += ["--rule", name.replace("-", "_"), "--wildcards", tag]
+        return " ".join(shlex.quote(str(w)) for w in words)
+
+    return args
 
 
 def all_targets():

@@ -1,21 +1,11 @@
 # Dynamics prediction (source §3.2, §4.2): the improved CNN against the conventional one.
 
 
-def dynamics_params(wildcards):
-    """Hyper-parameters of one arch; the conventional baseline is a single model."""
-    params = {
-        k: v for k, v in config["dynamics"].items() if k not in ("archs", "threads")
-    }
-    if wildcards.arch == "conventional":
-        params.pop("ensemble", None)
-    return as_json(params)
-
-
 rule dynamics:
     input:
         codes=out("sdae/codes.parquet"),
-        model=out("sdae/model.pt"),
-        selected=out("screen/selected.json"),
+        sdae=out("sdae/model.pt"),
+        channels=out("clean/channels.csv"),
     output:
         model=out("dynamics/{arch}/model.pt"),
         metrics=out("dynamics/{arch}/metrics.json"),
@@ -29,16 +19,11 @@ rule dynamics:
         arch="improved|conventional",
     threads: config["dynamics"]["threads"]
     params:
-        hp=dynamics_params,
-        seed=config["seed"],
-        window=config["window"],
-        track=lambda wc: track("dynamics", {"arch": wc.arch}),
-        sdae=out("sdae"),
-        outdir=lambda wc: out(f"dynamics/{wc.arch}"),
+        cli=stage_args(
+            "dynamics", "dynamics/{arch}", checkpoint="cache/dynamics/{arch}"
+        ),
     shell:
-        "{PY} -m pplc dynamics {params.sdae} {params.outdir} --arch {wildcards.arch} "
-        "--seed {params.seed} --window {params.window} --threads {threads} "
-        "--params {params.hp} {params.track} 2> {log}"
+        "{PY} -m pplc dynamics {params.cli} 2> {log}"
 
 
 rule dynamics_compare:
@@ -58,6 +43,6 @@ rule dynamics_compare:
         out("benchmarks/dynamics_compare.tsv")
     threads: 1
     params:
-        track=track("dynamics_compare"),
+        cli=stage_args("dynamics-compare", "dynamics"),
     shell:
-        "{PY} -m pplc dynamics-compare {input.curves} --out {output.fig11} {params.track} 2> {log}"
+        "{PY} -m pplc dynamics-compare {params.cli} 2> {log}"

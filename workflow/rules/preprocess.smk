@@ -4,7 +4,7 @@
 rule screen:
     input:
         logs=out("clean/logs.parquet"),
-        report=out("clean/report.json"),
+        channels=out("clean/channels.csv"),
     output:
         scores=out("screen/scores.csv"),
         selected=out("screen/selected.json"),
@@ -19,24 +19,21 @@ rule screen:
         out("benchmarks/screen.tsv")
     threads: config["screen"]["threads"]
     params:
-        screen=as_json(config["screen"]),
-        train_fraction=config["train_fraction"],
-        track=track("screen"),
-        clean=out("clean"),
-        outdir=out("screen"),
+        cli=stage_args("screen", "screen", cache="cache/screen"),
     shell:
-        "{PY} -m pplc screen {params.clean} {params.outdir} --threads {threads} "
-        "--train-fraction {params.train_fraction} --params {params.screen} {params.track} 2> {log}"
+        "{PY} -m pplc screen {params.cli} 2> {log}"
 
 
 rule sdae:
     input:
         logs=out("clean/logs.parquet"),
         selected=out("screen/selected.json"),
+        channels=out("clean/channels.csv"),
     output:
         model=out("sdae/model.pt"),
         codes=out("sdae/codes.parquet"),
         metrics=out("sdae/metrics.json"),
+        curve=out("sdae/curve.csv"),
         reconstruction=report(
             out("sdae/reconstruction.png"),
             category="2 Preprocessing",
@@ -48,13 +45,6 @@ rule sdae:
         out("benchmarks/sdae.tsv")
     threads: config["sdae"]["threads"]
     params:
-        sdae=as_json(config["sdae"]),
-        seed=config["seed"],
-        train_fraction=config["train_fraction"],
-        track=track("sdae"),
-        clean=out("clean"),
-        outdir=out("sdae"),
+        cli=stage_args("sdae", "sdae"),
     shell:
-        "{PY} -m pplc sdae {params.clean} {input.selected} {params.outdir} --seed {params.seed} "
-        "--threads {threads} --train-fraction {params.train_fraction} --params {params.sdae} "
-        "{params.track} 2> {log}"
+        "{PY} -m pplc sdae {params.cli} 2> {log}"

@@ -5,6 +5,7 @@ rule som:
     input:
         logs=out("clean/logs.parquet"),
         selected=out("screen/selected.json"),
+        channels=out("clean/channels.csv"),
     output:
         contributions=out("som/contributions.csv"),
         planes=report(
@@ -16,21 +17,15 @@ rule som:
         out("benchmarks/som.tsv")
     threads: 1
     params:
-        som=as_json(config["som"]),
-        seed=config["seed"],
-        train_fraction=config["train_fraction"],
-        track=track("som"),
-        clean=out("clean"),
-        outdir=out("som"),
+        cli=stage_args("som", "som"),
     shell:
-        "{PY} -m pplc som {params.clean} {input.selected} {params.outdir} --seed {params.seed} "
-        "--train-fraction {params.train_fraction} --params {params.som} {params.track} 2> {log}"
+        "{PY} -m pplc som {params.cli} 2> {log}"
 
 
 rule reward:
     input:
         logs=out("clean/logs.parquet"),
-        selected=out("screen/selected.json"),
+        channels=out("clean/channels.csv"),
         contributions=out("som/contributions.csv"),
     output:
         spec=out("reward/spec.json"),
@@ -46,12 +41,6 @@ rule reward:
         out("benchmarks/reward.tsv")
     threads: 1
     params:
-        reward=as_json(config["reward"]),
-        train_fraction=config["train_fraction"],
-        track=track("reward"),
-        clean=out("clean"),
-        som=out("som"),
-        outdir=out("reward"),
+        cli=stage_args("reward", "reward"),
     shell:
-        "{PY} -m pplc reward {params.clean} {input.selected} {params.som} {params.outdir} "
-        "--train-fraction {params.train_fraction} --params {params.reward} {params.track} 2> {log}"
+        "{PY} -m pplc reward {params.cli} 2> {log}"

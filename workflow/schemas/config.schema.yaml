@@ -1,11 +1,11 @@
-$schema: "https://json-schema.org/draft/2020-12/schema"
+# JSON schema (draft 2020-12) of config.yaml. GENERATED from the stages' Params
+# dataclasses (pplc/params.py, pplc/config.py): do not edit; regenerate with
+#   python -m pplc.config
+# (tests/test_config.py checks that this file and the dataclasses agree).
+$schema: https://json-schema.org/draft/2020-12/schema
 description: Configuration of a PPLC run (config.yaml). Unknown keys are rejected.
 type: object
 additionalProperties: false
-$defs:
-  channel:
-    type: string
-    minLength: 1
 properties:
   results:
     type: string
@@ -23,51 +23,77 @@ properties:
     default: 0
     description: Seed of every learning stage.
   data:
-    description: >-
-      `plant` simulates logs with the embedded dredger; a mapping names a
-      user's log file and the roles of its channels.
+    description: '`plant` simulates logs with the embedded dredger; a mapping names a user''s log file
+      and the roles of its channels.'
     default: plant
     oneOf:
-      - type: string
-        enum: [plant]
-      - type: object
-        additionalProperties: false
-        required: [path, timestamp, target, action, safety]
-        properties:
-          path:
-            type: string
-            minLength: 1
-            description: CSV or Parquet file of monitoring logs.
-          timestamp: {$ref: "#/$defs/channel"}
-          target:
-            $ref: "#/$defs/channel"
-            description: Slurry concentration channel (the target).
-          action:
-            $ref: "#/$defs/channel"
-            description: Swing-speed channel (the action).
-          channels:
-            type: string
-            description: Optional channel table CSV (name, unit, alarm_low, alarm_high, ...).
-          safety:
-            type: object
-            additionalProperties: false
-            required: [density, cutter_current, pump_current, vacuum, velocity]
-            properties:
-              density: {$ref: "#/$defs/channel"}
-              cutter_current: {$ref: "#/$defs/channel"}
-              pump_current: {$ref: "#/$defs/channel"}
-              vacuum: {$ref: "#/$defs/channel"}
-              velocity: {$ref: "#/$defs/channel"}
+    - type: string
+      enum:
+      - plant
+    - type: object
+      additionalProperties: false
+      required:
+      - path
+      - timestamp
+      - target
+      - action
+      - safety
+      properties:
+        path:
+          type: string
+          minLength: 1
+          description: CSV or Parquet file of monitoring logs.
+        timestamp:
+          type: string
+          minLength: 1
+          description: Timestamp column.
+        target:
+          type: string
+          minLength: 1
+          description: Slurry concentration channel (the target).
+        action:
+          type: string
+          minLength: 1
+          description: Swing-speed channel (the action).
+        channels:
+          type: string
+          description: Optional channel table CSV (name, unit, alarm_low, alarm_high, ...).
+        safety:
+          type: object
+          additionalProperties: false
+          required:
+          - density
+          - cutter_current
+          - pump_current
+          - vacuum
+          - velocity
+          properties:
+            density:
+              type: string
+              minLength: 1
+            cutter_current:
+              type: string
+              minLength: 1
+            pump_current:
+              type: string
+              minLength: 1
+            vacuum:
+              type: string
+              minLength: 1
+            velocity:
+              type: string
+              minLength: 1
   simulate:
     type: object
+    description: Simulated logs of the embedded dredger.
     additionalProperties: false
     default: {}
     properties:
       hours:
         type: number
-        exclusiveMinimum: 0
         maximum: 240
-        default: 12
+        exclusiveMinimum: 0
+        default: 12.0
         description: Length of the simulated logs in hours (1 Hz).
       seed:
         type: integer
@@ -78,6 +104,7 @@ properties:
     $ref: plant.schema.yaml
   ingest:
     type: object
+    description: Cleaning of the raw monitoring logs (source §5.1).
     additionalProperties: false
     default: {}
     properties:
@@ -108,24 +135,21 @@ properties:
         minimum: 0
         maximum: 1
         default: 0.1
-        description: >-
-          ...and further than this share of the channel's 1-99 % range: small moves of
-          quantised or stepped signals are not spikes.
+        description: '...and further than this share of the channel''s 1-99 % range: small moves of quantised
+          or stepped signals are not spikes.'
       stuck_run_s:
         type: integer
         minimum: 2
         default: 120
-        description: >-
-          A run of identical values this long in a channel that otherwise changes
-          most seconds is a stuck sensor; it is masked and repaired like a gap.
+        description: A run of identical values this long in a channel that otherwise changes most seconds
+          is a stuck sensor; it is masked and repaired like a gap.
       max_nan_fraction:
         type: number
         minimum: 0
         maximum: 1
         default: 0.01
-        description: >-
-          A non-role channel still missing more than this share of seconds after repair
-          is dropped instead of cutting that many rows out of every channel.
+        description: A non-role channel still missing more than this share of seconds after repair is
+          dropped instead of cutting that many rows out of every channel.
   window:
     type: integer
     minimum: 1
@@ -137,12 +161,13 @@ properties:
     exclusiveMinimum: 0
     exclusiveMaximum: 1
     default: 0.8
-    description: Chronological split; the first share of rows trains, the rest is held out.
+    description: Chronological split; the first share of rows trains, the rest is held out (decided by
+      ingest).
   screen:
     type: object
+    description: Pearson + MIC screening of channels against the target (source §3.1.1).
     additionalProperties: false
     default: {}
-    description: Pearson + MIC screening of channels against the target (source §3.1.1).
     properties:
       pearson_threshold:
         type: number
@@ -158,8 +183,8 @@ properties:
         description: Keep a channel when its MIC (eq. 4) reaches this.
       mic_alpha:
         type: number
-        exclusiveMinimum: 0
         maximum: 1
+        exclusiveMinimum: 0
         default: 0.6
         description: Grid bound B = n^alpha (source setting 0.6).
       mic_c:
@@ -169,33 +194,39 @@ properties:
         description: Clumps factor c of ApproxMaxMI (source setting 15).
       mic_backend:
         type: string
-        enum: [pplc, minepy]
+        enum:
+        - pplc
+        - minepy
         default: pplc
         description: pplc.mic (exact, faster) or the minepy reference.
       max_drift:
-        type: [number, "null"]
+        type:
+        - number
+        - 'null'
         exclusiveMinimum: 0
         default: 1.0
-        description: >-
-          Beyond the source: reject channels whose block means over the training part
-          vary more than this times their within-block std (slow wander: GPS, setpoints);
-          null keeps them.
+        description: 'Beyond the source: reject channels whose block means over the training part vary
+          more than this times their within-block std (slow wander: GPS, setpoints); null keeps them.'
       threads:
         type: integer
         minimum: 1
         default: 2
-        description: Cores the MIC computation uses.
+        description: Cores the MIC computation uses (the rule's threads).
   sdae:
     type: object
+    description: Stacked denoising autoencoder (source §3.1.2, Table 1).
     additionalProperties: false
     default: {}
-    description: Stacked denoising autoencoder (source §3.1.2, Table 1).
     properties:
       hidden:
         type: array
-        items: {type: integer, minimum: 1}
+        items:
+          type: integer
+          minimum: 1
         minItems: 1
-        default: [64, 32]
+        default:
+        - 64
+        - 32
         description: Widths of the hidden layers of the encoder (mirrored in the decoder).
       code_dim:
         type: integer
@@ -227,6 +258,7 @@ properties:
         type: integer
         minimum: 1
         default: 256
+        description: Mini-batch size.
       lr:
         type: number
         exclusiveMinimum: 0
@@ -235,79 +267,217 @@ properties:
       weight_decay:
         type: number
         minimum: 0
-        default: 1.0e-6
+        default: 1.0e-06
+        description: Adam's L2 penalty.
       threads:
         type: integer
         minimum: 1
         default: 2
-        description: Torch threads.
+        description: Torch threads (the rule's threads).
   som:
     type: object
+    description: Self-organising map over the selected channels (source §4.3.1, eq. 11-13, Table 3).
     additionalProperties: false
     default: {}
-    description: Self-organising map over the selected channels (source §4.3.1, eq. 11-13, Table 3).
     properties:
-      rows: {type: integer, minimum: 2, default: 12, description: Grid height (nodes).}
-      cols: {type: integer, minimum: 2, default: 12, description: Grid width (nodes).}
-      sigma: {type: number, exclusiveMinimum: 0, default: 3.0, description: Initial Gaussian neighbourhood radius in nodes (eq. 12).}
-      learning_rate: {type: number, exclusiveMinimum: 0, default: 0.5, description: Initial learning rate (eq. 13).}
-      iterations: {type: integer, minimum: 1, default: 20000, description: Single-sample updates.}
+      rows:
+        type: integer
+        minimum: 2
+        default: 12
+        description: Grid height (nodes).
+      cols:
+        type: integer
+        minimum: 2
+        default: 12
+        description: Grid width (nodes).
+      sigma:
+        type: number
+        exclusiveMinimum: 0
+        default: 3.0
+        description: Initial Gaussian neighbourhood radius in nodes (eq. 12).
+      learning_rate:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.5
+        description: Initial learning rate (eq. 13).
+      iterations:
+        type: integer
+        minimum: 1
+        default: 20000
+        description: Single-sample updates.
       decay_function:
         type: string
-        enum: [asymptotic_decay, inverse_decay_to_zero, linear_decay_to_zero]
+        enum:
+        - asymptotic_decay
+        - inverse_decay_to_zero
+        - linear_decay_to_zero
         default: asymptotic_decay
         description: MiniSom's decay of learning rate and radius.
-      normalization: {type: string, enum: [zscore, minmax], default: zscore, description: Per-channel scaling from training rows.}
-      max_rows: {type: integer, minimum: 10, default: 20000, description: Training rows used at most (seeded subsample).}
-      top_k: {type: integer, minimum: 1, default: 7, description: Channels shown in planes.png and logged as metrics.}
+      normalization:
+        type: string
+        enum:
+        - zscore
+        - minmax
+        default: zscore
+        description: Per-channel scaling from training rows.
+      max_rows:
+        type: integer
+        minimum: 10
+        default: 20000
+        description: Training rows used at most (seeded subsample).
+      top_k:
+        type: integer
+        minimum: 1
+        default: 7
+        description: Channels shown in planes.png and logged as metrics.
   reward:
     type: object
+    description: The safety-aware reward (source §4.3.2, eq. 14-19).
     additionalProperties: false
     default: {}
-    description: The safety-aware reward (source §4.3.2, eq. 14-19).
     properties:
-      confidence: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95, description: Gaussian confidence level of the safety thresholds (never beyond the alarms).}
-      goal_quantile: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.9, description: Goal rows are safe rows with concentration at or above this quantile.}
-      min_goal_rows: {type: integer, minimum: 1, default: 10, description: Fewer safe goal rows than this fall back to all top rows.}
-      safety_weight: {type: number, minimum: 0, default: 1.0, description: Weight of the safety term.}
-      som_confirm_share: {type: number, minimum: 0, default: 1.0, description: The SOM confirms a channel whose contribution is at least this times the uniform share.}
-      rolling_s: {type: integer, minimum: 1, default: 60, description: Smoothing window (s) of the operator figure.}
-      episode_merge_s: {type: integer, minimum: 0, default: 10, description: Alarm runs fewer than this many seconds apart count as one episode.}
+      confidence:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.95
+        description: Gaussian confidence level of the safety thresholds (never beyond the alarms).
+      goal_quantile:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.9
+        description: Goal rows are safe rows with concentration at or above this quantile.
+      min_goal_rows:
+        type: integer
+        minimum: 1
+        default: 10
+        description: Fewer safe goal rows than this fall back to all top rows.
+      safety_weight:
+        type: number
+        minimum: 0
+        default: 1.0
+        description: Weight of the safety term (w_s of eq. 15).
+      som_confirm_share:
+        type: number
+        minimum: 0
+        default: 1.0
+        description: The SOM confirms a channel whose contribution is at least this times the uniform
+          share.
+      rolling_s:
+        type: integer
+        minimum: 1
+        default: 60
+        description: Smoothing window (s) of the operator figure.
+      episode_merge_s:
+        type: integer
+        minimum: 0
+        default: 10
+        description: Alarm runs fewer than this many seconds apart count as one episode.
   dynamics:
     type: object
+    description: CNN state-transition model, improved vs conventional (source §3.2, §4.2, Table 2, Fig.
+      11).
     additionalProperties: false
     default: {}
-    description: CNN state-transition model, improved vs conventional (source §3.2, §4.2, Table 2, Fig. 11).
     properties:
       archs:
         type: array
-        items: {type: string, enum: [improved, conventional]}
+        items:
+          type: string
+          enum:
+          - improved
+          - conventional
         minItems: 1
         uniqueItems: true
-        default: [improved, conventional]
+        default:
+        - improved
+        - conventional
         description: Architectures trained and compared.
-      threads: {type: integer, minimum: 1, default: 1, description: Torch threads per job (both archs train side by side).}
-      epochs: {type: integer, minimum: 1, default: 15, description: Passes over the training windows, every member.}
-      batch_size: {type: integer, minimum: 1, default: 256}
-      lr: {type: number, exclusiveMinimum: 0, default: 0.003, description: Adam step size (eq. 10), improved.}
-      sgd_lr: {type: number, exclusiveMinimum: 0, default: 0.3, description: SGD step size, conventional.}
-      sgd_momentum: {type: number, minimum: 0, maximum: 1, default: 0.0, description: 0 is plain SGD, the source's baseline.}
-      weight_decay: {type: number, minimum: 0, default: 0.0}
+      threads:
+        type: integer
+        minimum: 1
+        default: 1
+        description: Torch threads per job (both archs train side by side).
+      epochs:
+        type: integer
+        minimum: 1
+        default: 15
+        description: Passes over the training windows, every member.
+      batch_size:
+        type: integer
+        minimum: 1
+        default: 256
+        description: Mini-batch size.
+      lr:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.003
+        description: Adam step size (eq. 10), improved.
+      sgd_lr:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.3
+        description: SGD step size, conventional (1.0 diverged on the development data).
+      sgd_momentum:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.0
+        description: 0 is plain SGD, the source's baseline.
+      weight_decay:
+        type: number
+        minimum: 0
+        default: 0.0
+        description: L2 penalty of either optimiser.
       channels:
         type: array
-        items: {type: integer, minimum: 1}
+        items:
+          type: integer
+          minimum: 1
         minItems: 1
-        default: [64, 64]
+        default:
+        - 64
+        - 64
         description: Convolution widths (Table 4).
-      kernel: {type: integer, minimum: 1, default: 3, description: Square convolution kernel, same padding.}
-      pool: {type: integer, minimum: 1, default: 2, description: Pooling region and stride.}
-      hidden: {type: integer, minimum: 1, default: 128, description: Width of the fully connected head.}
-      ensemble: {type: integer, minimum: 1, default: 5, description: Members of the improved ensemble (the conventional model is one).}
-      rollout_starts: {type: integer, minimum: 1, default: 200, description: Held-out starting points per rollout horizon.}
+      kernel:
+        type: integer
+        minimum: 1
+        default: 3
+        description: Square convolution kernel, same padding.
+      pool:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Pooling region and stride (ceil mode).
+      hidden:
+        type: integer
+        minimum: 1
+        default: 128
+        description: Width of the fully connected head.
+      ensemble:
+        type: integer
+        minimum: 1
+        default: 5
+        description: Members of the improved ensemble (the conventional model is one).
+      rollout_starts:
+        type: integer
+        minimum: 1
+        default: 200
+        description: Held-out starting points per rollout horizon.
       horizons:
         type: array
-        items: {type: integer, minimum: 1}
+        items:
+          type: integer
+          minimum: 1
         minItems: 1
-        default: [10, 60, 300]
+        default:
+        - 10
+        - 60
+        - 300
         description: Open-loop rollout horizons (steps = s at 1 Hz).
-      accuracy_tolerance: {type: number, exclusiveMinimum: 0, default: 0.1, description: Accuracy counts predictions with every code within this many training stds.}
+      accuracy_tolerance:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+        description: Accuracy counts predictions with every code within this many training stds.

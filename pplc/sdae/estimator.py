@@ -15,16 +15,24 @@ by codes that a learned model predicts, so a smooth, bounded decoder is the
 safer choice); the code layer and the output layer are linear, so the code is
 not squashed and the output can reach any standardised value.
 
+The denoising autoencoder of source §3.1.2, eq. 5-8, one layer pair at a
+time (the order in which a denoising autoencoder is defined: corruption,
+encoding, decoding, loss):
+
+- eq. 5, corruption ``h̃ = m ⊙ (h + ε)``, ``ε ~ N(0, noise_std²)``,
+  ``m ~ Bernoulli(1 − mask_fraction)`` (:meth:`SDAE._corrupt`);
+- eq. 6, encoding ``y = tanh(W h̃ + b)`` (linear for the code layer);
+- eq. 7, decoding ``z = tanh(W' y + b')`` (linear for the output layer);
+- eq. 8, the reconstruction loss ``L = ‖z − h‖²`` against the *clean* input.
+
 Training, with ``x`` the channels standardised by the training rows' mean and
 standard deviation, and ``h₀ = x``:
 
 1. *Greedy layer-wise pre-training.* For layer ``l`` (encoder layer ``l`` with
    its mirror decoder layer) the input is the clean output ``h_l`` of the
-   already trained layers below; it is corrupted,
-   ``h̃_l = m ⊙ (h_l + ε)``, ``ε ~ N(0, noise_std²)``, ``m ~ Bernoulli(1 −
-   mask_fraction)`` (masking noise sets an entry to 0, the training mean),
-   and the pair is trained to reconstruct the clean input:
-   ``min ‖dec_l(enc_l(h̃_l)) − h_l‖²``.
+   already trained layers below; it is corrupted (eq. 5; masking noise sets an
+   entry to 0, the training mean) and the pair is trained to reconstruct the
+   clean input: ``min ‖dec_l(enc_l(h̃_l)) − h_l‖²`` (eq. 6-8).
 2. *Fine-tuning.* The whole stack is trained end to end on the same corruption
    of ``x``: ``min ‖dec(enc(x̃)) − x‖²``, Adam, cosine-decayed learning rate.
 
@@ -33,8 +41,9 @@ the same. Nothing is selected on held-out data: ``fit(X, X_val)`` only
 *reports* the clean reconstruction loss on ``X_val`` per epoch (the curve).
 
 Table 1 reports MAE, RMSE, R² and EVS (eq. 25-28, ``pplc.metrics``) of the
-reconstruction on held-out data; ``run_sdae`` adds the same metrics for PCA to
-``code_dim`` components, the linear floor the SDAE has to beat.
+reconstruction on held-out data; the stage (:mod:`pplc.sdae.stage`) adds the
+same metrics for PCA to ``code_dim`` components, the linear floor the SDAE has
+to beat.
 """
 
 from __future__ import annotations
@@ -49,25 +58,11 @@ import pandas as pd
 import torch
 from torch import nn
 
-from pplc.io import atomic_path, read_json, save_figure, write_csv, write_json, write_parquet
-from pplc.metrics import METRIC_NAMES, per_column, regression_metrics
+from pplc.io import atomic_path
 from pplc.seeding import torch_session
 
 FORMAT = "pplc.sdae"
 FORMAT_VERSION = 1
-
-#: Hyper-parameters of ``SDAE`` that ``run_sdae``'s ``params`` may set.
-HYPER_PARAMETERS = (
-    "hidden",
-    "code_dim",
-    "noise_std",
-    "mask_fraction",
-    "pretrain_epochs",
-    "finetune_epochs",
-    "batch_size",
-    "lr",
-    "weight_decay",
-)
 
 
 # --------------------------------------------------------------------------- #
@@ -90,11 +85,11 @@ class _Stack(nn.Module):
         return len(self.encoder)
 
     # encoder layer k is linear only for the code layer; decoder layer j only for the output
-    def enc_layer(self, k: int, h: torch.Tensor) -> torch.Tensor:
+    def enc_layer(self, k: int, h: torch.Tensor) -> torch.Tensor:  # eq. 6
         z = self.encoder[k](h)
         return z if k == self.depth - 1 else torch.tanh(z)
 
-    def dec_layer(self, j: int, h: torch.Tensor) -> torch.Tensor:
+    def dec_layer(self, j: int, h: torch.Tensor) -> torch.Tensor:  # eq. 7
         z = self.decoder[j](h)
         return z if j == self.depth - 1 else torch.tanh(z)
 
@@ -210,7 +205,7 @@ class SDAE:
 
     # ---- training --------------------------------------------------------------
     def _corrupt(self, h: torch.Tensor, gen: torch.Generator) -> torch.Tensor:
-        """h̃ = m ⊙ (h + ε): additive Gaussian noise, then masking noise."""
+        """Eq. 5, h̃ = m ⊙ (h + ε): additive Gaussian noise, then masking noise."""
         if self.noise_std > 0:
             h = h + self.noise_std * torch.randn(h.shape, generator=gen)
         if self.mask_fraction > 0:
@@ -282,7 +277,7 @@ class SDAE:
                     hv = None if xv is None else model.encode(xv, upto=layer)
                 j = L - 1 - layer
 
-                def layer_loss(hb, layer=layer, j=j):
+                def layer_loss(hb, layer=layer, j=j):  # eq. 8 for one layer pair
                     return torch.mean(
                         (model.dec_layer(j, model.enc_layer(layer, self._corrupt(hb, gen))) - hb) ** 2
                     )
@@ -307,7 +302,7 @@ class SDAE:
                 )
 
             # 2. fine-tuning of the whole stack: corrupted x → clean x
-            def stack_loss(xb):
+            def stack_loss(xb):  # eq. 8 on the whole stack
                 return torch.mean((model(self._corrupt(xb, gen)) - xb) ** 2)
 
             def stack_val():
@@ -411,287 +406,3 @@ def encode(model: SDAE, X) -> np.ndarray:
 def decode(model: SDAE, codes) -> np.ndarray:
     """Module-level ``model.decode(codes)``."""
     return model.decode(codes)
-
-
-# --------------------------------------------------------------------------- #
-# the stage
-# --------------------------------------------------------------------------- #
-def _units(channels: Sequence[str], table: Path | None) -> dict[str, str]:
-    """Units from the channel table ingest writes beside the clean logs (the one source of units)."""
-    units: dict[str, str] = {}
-    if table is not None and Path(table).exists():
-        try:
-            t = pd.read_csv(table)
-            if {"name", "unit"} <= set(t.columns):
-                units = {str(n): str(u) for n, u in zip(t["name"], t["unit"]) if isinstance(u, str) and u}
-        except Exception:  # a figure label is not worth failing the stage for
-            units = {}
-    return {c: units.get(c, "") for c in channels}
-
-
-def _plot_reconstruction(path, time_min, actual, sdae, pca, channels, why, units, r2, title, code_dim):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(len(channels), 1, figsize=(10, 2.3 * len(channels)), sharex=True)
-    axes = np.atleast_1d(axes)
-    for ax, i in zip(axes, range(len(channels))):
-        ax.plot(time_min, actual[:, i], color="0.25", lw=0.8, label="actual (held out)")
-        ax.plot(time_min, sdae[:, i], color="C0", lw=1.2, label="SDAE reconstruction")
-        ax.plot(time_min, pca[:, i], color="C1", lw=0.9, ls="--", label=f"PCA-{code_dim} reconstruction")
-        unit = units.get(channels[i], "")
-        ax.set_ylabel(f"{channels[i]}\n[{unit}]" if unit else channels[i], fontsize=8)
-        ax.set_title(
-            f"{channels[i]} ({why[i]}): held-out R² SDAE {r2['sdae'][i]:.3f}, "
-            f"PCA-{code_dim} {r2['pca'][i]:.3f}",
-            fontsize=9,
-        )
-        ax.grid(alpha=0.3)
-    handles, labels = axes[0].get_legend_handles_labels()
-    fig.legend(
-        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=3, fontsize=8, frameon=False
-    )
-    axes[-1].set_xlabel("time since start of the shown held-out window [min]")
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    save_figure(path, fig, dpi=110)
-
-
-def _channels_to_show(channels, target, z_train, r2_test, k=3):
-    """(channel, why) for the figure: the target, the worst-reconstructed other channel,
-    then the other channels least correlated with the target (what the target does not show)."""
-    shown = [(target, "target")] if target in channels else []
-    rest = [i for i, c in enumerate(channels) if c != target]
-    if not rest:
-        return shown
-    worst = min(rest, key=lambda i: r2_test[i])
-    shown.append((channels[worst], "worst reconstructed"))
-    rest.remove(worst)
-    if target in channels:
-        t = z_train[:, channels.index(target)]
-        corr = {
-            i: abs(np.corrcoef(t, z_train[:, i])[0, 1]) if np.std(z_train[:, i]) > 0 else 0.0 for i in rest
-        }
-        rest.sort(key=lambda i: corr[i])
-    return shown + [(channels[i], "least correlated with the target") for i in rest[: k - 1]]
-
-
-def _resegment(segment: pd.Series, kept: np.ndarray) -> pd.Series:
-    """Segment ids after dropping rows: a dropped row ends a segment (runs stay gap-free)."""
-    seg = segment.to_numpy()
-    pos = np.flatnonzero(kept)
-    new_run = np.ones(len(pos), dtype=bool)
-    new_run[1:] = (np.diff(pos) > 1) | (seg[pos][1:] != seg[pos][:-1])
-    return pd.Series(np.cumsum(new_run) - 1, index=segment.index[pos], dtype="int64")
-
-
-def run_sdae(
-    clean_logs,
-    selected_json,
-    outdir,
-    params: dict | None = None,
-    seed: int = 0,
-    threads: int = 1,
-    train_fraction: float = 0.8,
-    log: Callable[[str], None] = print,
-    channels_csv=None,
-) -> dict:
-    """Stage ``sdae``: fit on the first ``train_fraction`` of rows, score the rest.
-
-    Writes ``model.pt``, ``codes.parquet``, ``metrics.json``, ``curve.csv`` and
-    ``reconstruction.png`` under ``outdir`` and returns what the CLI logs to
-    MLflow: ``{"metrics", "params", "artifacts", "curves"}``. ``channels_csv``
-    (default: ``channels.csv`` beside the logs, if any) only supplies units for
-    the figure.
-
-    Rows with NaN/inf in an input channel or the action are dropped (and
-    logged); a segment is split where rows were dropped, so each ``segment`` in
-    ``codes.parquet`` stays a gap-free run. The held-out rows are passed to
-    ``SDAE.fit`` only as the monitored ``val_loss`` of ``curve.csv``; no choice
-    is made on them.
-    """
-    t_start = time.perf_counter()
-    params = dict(params or {})
-    unknown = sorted(set(params) - set(HYPER_PARAMETERS))
-    if unknown:
-        raise KeyError(f"unknown SDAE parameters {unknown}; known: {list(HYPER_PARAMETERS)}")
-    if not 0 < train_fraction < 1:
-        raise ValueError(f"train_fraction must lie in (0, 1), got {train_fraction}")
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
-    torch.manual_seed(seed)
-    torch.use_deterministic_algorithms(True)
-    torch.set_num_threads(max(1, int(threads)))
-
-    selected = read_json(selected_json)
-    target, action = selected["target"], selected["action"]
-    channels = [c for c in selected["channels"] if c != action]
-    if len(channels) < len(selected["channels"]):
-        log(f"sdae: the action channel {action!r} was listed among the channels; it is not an input")
-    if target not in channels:
-        log(f"sdae: warning: the target {target!r} is not among the selected channels")
-
-    logs = pd.read_parquet(clean_logs)
-    missing = [c for c in ["timestamp", "segment", action, *channels] if c not in logs.columns]
-    if missing:
-        raise KeyError(f"{clean_logs}: missing columns {missing}")
-    if not logs["timestamp"].is_monotonic_increasing:
-        log("sdae: logs not in time order; sorting by timestamp")
-        logs = logs.sort_values("timestamp", kind="stable")
-    logs = logs.reset_index(drop=True)
-    kept = np.isfinite(logs[[*channels, action]].to_numpy(dtype=float)).all(axis=1)
-    n_dropped = int((~kept).sum())
-    segment = logs["segment"].astype("int64")
-    if n_dropped:
-        log(
-            f"sdae: dropping {n_dropped} of {len(logs)} rows with NaN/inf in the inputs or the action; "
-            "segments split there"
-        )
-        segment = _resegment(segment, kept)
-        logs = logs.loc[kept].reset_index(drop=True)
-        segment = segment.reset_index(drop=True)
-    n = len(logs)
-    n_train = int(n * train_fraction)
-    if n_train < 2 or n - n_train < 2:
-        raise ValueError(f"too few rows ({n}) for a {train_fraction:.0%} chronological split")
-    X = logs[channels].to_numpy(dtype=float)
-    X_train, X_test = X[:n_train], X[n_train:]
-    log(
-        f"sdae: {n} rows ({n_train} train, {n - n_train} held out), {len(channels)} channels, target {target}"
-    )
-
-    model = SDAE(**params, seed=seed, threads=threads)
-    model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log)
-    log(f"sdae: fitted in {model.fit_seconds_:.1f} s")
-
-    # reconstruction: SDAE and its linear floor, PCA to code_dim components
-    from sklearn.decomposition import PCA
-
-    codes = model.encode(X)
-    rec = model.decode(codes)
-    mean, scale = model.mean_, model.scale_
-    Z = (X - mean) / scale
-    pca = PCA(n_components=min(model.code_dim, len(channels)), svd_solver="full", random_state=seed)
-    pca.fit(Z[:n_train])
-    rec_pca = pca.inverse_transform(pca.transform(Z)) * scale + mean
-
-    def block(sl, r):
-        m = regression_metrics(Z[sl], (r[sl] - mean) / scale)  # standardised: channels weigh equally
-        pc = per_column(X[sl], r[sl])
-        m["physical"] = {c: {k: float(pc[k][i]) for k in METRIC_NAMES} for i, c in enumerate(channels)}
-        return m
-
-    test, train = slice(n_train, None), slice(0, n_train)
-    sd_test, sd_train = block(test, rec), block(train, rec)
-    pca_test, pca_train = block(test, rec_pca), block(train, rec_pca)
-    std_only = {k: sd_test[k] for k in METRIC_NAMES}
-    metrics_json = {
-        **std_only,
-        "standardized": std_only,
-        "physical": sd_test["physical"],
-        "pca": {
-            **{k: pca_test[k] for k in METRIC_NAMES},
-            "physical": pca_test["physical"],
-            "train": {k: pca_train[k] for k in METRIC_NAMES},
-            "explained_variance_ratio": float(np.sum(pca.explained_variance_ratio_)),
-        },
-        "train": {k: sd_train[k] for k in METRIC_NAMES},
-        "target": target,
-        "action": action,
-        "channels": channels,
-        "n_train": n_train,
-        "n_test": n - n_train,
-        "n_channels": len(channels),
-        "code_dim": model.code_dim,
-        "n_dropped_nan": n_dropped,
-        "fit_seconds": model.fit_seconds_,
-        "params": model.get_params(),
-    }
-
-    # files
-    model_path = model.save(outdir / "model.pt")
-    codes_df = pd.DataFrame(
-        {
-            "timestamp": logs["timestamp"].to_numpy(),
-            "segment": segment.to_numpy(dtype="int64"),
-            "split": np.where(np.arange(n) < n_train, "train", "test"),
-        }
-    )
-    for i in range(model.code_dim):
-        codes_df[f"code_{i}"] = codes[:, i]
-    codes_df[action] = logs[action].to_numpy(dtype=float)
-    codes_path, metrics_path = outdir / "codes.parquet", outdir / "metrics.json"
-    curve_path = outdir / "curve.csv"
-    write_parquet(codes_path, codes_df)
-    write_json(metrics_path, metrics_json)
-    curve = pd.DataFrame(model.history_, columns=["phase", "epoch", "train_loss", "val_loss"])
-    write_csv(curve_path, curve)
-
-    shown_why = _channels_to_show(
-        channels, target, Z[:n_train], [sd_test["physical"][c]["r2"] for c in channels]
-    )
-    shown, why = [c for c, _ in shown_why], [w for _, w in shown_why]
-    idx = [channels.index(c) for c in shown]
-    w = slice(n_train, min(n, n_train + 1800))  # the first 30 min (at 1 Hz) of the held-out part
-    ts = logs["timestamp"].iloc[w]
-    if np.issubdtype(ts.dtype, np.datetime64):
-        tmin = (ts - ts.iloc[0]).dt.total_seconds().to_numpy() / 60.0
-        start = str(ts.iloc[0])
-    else:
-        tmin = np.arange(len(ts)) / 60.0
-        start = f"row {n_train}"
-    fig_path = outdir / "reconstruction.png"
-    _plot_reconstruction(
-        fig_path,
-        tmin,
-        X[w][:, idx],
-        rec[w][:, idx],
-        rec_pca[w][:, idx],
-        shown,
-        why,
-        _units(shown, Path(channels_csv) if channels_csv else Path(clean_logs).with_name("channels.csv")),
-        {
-            "sdae": [sd_test["physical"][c]["r2"] for c in shown],
-            "pca": [pca_test["physical"][c]["r2"] for c in shown],
-        },
-        f"SDAE ({len(channels)} channels → {model.code_dim} codes) on held-out data from {start}; "
-        f"mean R² SDAE {sd_test['r2']:.3f}, PCA-{model.code_dim} {pca_test['r2']:.3f}",
-        model.code_dim,
-    )
-
-    flat = {k: sd_test[k] for k in METRIC_NAMES}
-    flat.update({f"pca_{k}": pca_test[k] for k in METRIC_NAMES})
-    flat.update({f"train_{k}": sd_train[k] for k in METRIC_NAMES})
-    flat.update({f"pca_train_{k}": pca_train[k] for k in METRIC_NAMES})
-    if target in channels:
-        flat.update({f"target_{k}": sd_test["physical"][target][k] for k in METRIC_NAMES})
-        flat.update({f"pca_target_{k}": pca_test["physical"][target][k] for k in METRIC_NAMES})
-    r2s = [sd_test["physical"][c]["r2"] for c in channels]
-    flat["r2_min_channel"] = float(min(r2s))
-    flat.update({f"r2_{c}": sd_test["physical"][c]["r2"] for c in channels})
-    flat.update(
-        n_train=float(n_train),
-        n_test=float(n - n_train),
-        n_channels=float(len(channels)),
-        code_dim=float(model.code_dim),
-        n_dropped_nan=float(n_dropped),
-        fit_seconds=float(model.fit_seconds_),
-    )
-    curves = {}
-    for phase in dict.fromkeys(r["phase"] for r in model.history_):
-        rows = [r for r in model.history_ if r["phase"] == phase]
-        curves[f"sdae_{phase}_train_loss"] = [r["train_loss"] for r in rows]
-        curves[f"sdae_{phase}_val_loss"] = [r["val_loss"] for r in rows]
-    log(
-        f"sdae: held-out R² {sd_test['r2']:.4f} EVS {sd_test['evs']:.4f} "
-        f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
-        f"worst channel R² {min(r2s):.3f}; {time.perf_counter() - t_start:.1f} s in all"
-    )
-    return {
-        "metrics": flat,
-        "params": {**model.get_params(), "train_fraction": train_fraction, "n_channels": len(channels)},
-        "artifacts": [str(p) for p in (model_path, codes_path, metrics_path, curve_path, fig_path)],
-        "curves": curves,
-    }

@@ -1,0 +1,23 @@
+"""Feature extraction, source §3.1.2: a stacked denoising autoencoder to 7 codes.
+
+- :mod:`pplc.sdae.estimator` — :class:`SDAE`, the scikit-learn-style estimator
+  (torch; eq. 5-8);
+- :mod:`pplc.sdae.stage` — the workflow stage (``Params``, ``run``, Table 1
+  metrics, the reconstruction figure).
+
+``from pplc.sdae import SDAE`` imports torch only when ``SDAE`` is used, so the
+stage's declaration stays cheap to import.
+"""
+
+from __future__ import annotations
+
+
+def __getattr__(name: str):
+    if name in ("SDAE", "encode", "decode"):
+        from pplc.sdae import estimator
+
+        return getattr(estimator, name)
+    raise AttributeError(f"module 'pplc.sdae' has no attribute {name!r}")
+
+
+__all__ = ["SDAE", "decode", "encode"]

@@ -1,0 +1,287 @@
+"""The ``sdae`` stage: fit the stacked denoising autoencoder on the training rows, score the held-out ones.
+
+Inputs: the clean logs (with ingest's ``split`` and ``run``), ``screen``'s
+``selected.json`` (which channels) and the clean channel table (roles, units).
+Writes ``model.pt`` (:class:`~pplc.sdae.estimator.SDAE`), ``codes.parquet``
+(the data facts ``timestamp, segment, split, run``, the codes and the action),
+``metrics.json`` (Table 1: eq. 25-28 standardised and per physical channel,
+beside a PCA floor), ``curve.csv`` and ``reconstruction.png``.
+
+Rows with NaN/inf in an input channel or the action are dropped (and logged)
+with :func:`pplc.runs.drop_rows`, which cuts a run where a row went missing.
+The held-out rows are passed to ``SDAE.fit`` only as the monitored
+``val_loss`` of ``curve.csv``; no choice is made on them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pplc.channels import read_channel_table
+from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json, write_parquet
+from pplc.metrics import METRIC_NAMES, pearson, per_column, regression_metrics
+from pplc.params import as_dict, param
+from pplc.plots import subplots
+from pplc.runs import FACT_COLUMNS, drop_rows, read_clean_logs
+from pplc.runs import n_train as n_train_rows
+from pplc.stage import Input, Stage, StageResult
+
+
+@dataclass(frozen=True)
+class Params:
+    """Stacked denoising autoencoder (source §3.1.2, Table 1)."""
+
+    hidden: tuple[int, ...] = param(
+        (64, 32),
+        "Widths of the hidden layers of the encoder (mirrored in the decoder).",
+        minimum=1,
+        min_items=1,
+    )
+    code_dim: int = param(7, "Size of the code (the feature vector; 7 in the source).", minimum=1)
+    noise_std: float = param(
+        0.1, "Gaussian corruption (standardised units) of the denoising training.", minimum=0
+    )
+    mask_fraction: float = param(
+        0.05, "Share of inputs zeroed (masking corruption) in the denoising training.", minimum=0, maximum=1
+    )
+    pretrain_epochs: int = param(10, "Epochs of greedy layer-wise pre-training per layer.", minimum=0)
+    finetune_epochs: int = param(100, "Epochs of end-to-end fine-tuning.", minimum=1)
+    batch_size: int = param(256, "Mini-batch size.", minimum=1)
+    lr: float = param(0.003, "Adam learning rate.", exclusive_minimum=0)
+    weight_decay: float = param(1.0e-6, "Adam's L2 penalty.", minimum=0)
+    threads: int = param(2, "Torch threads (the rule's threads).", minimum=1, job=False)
+
+
+def _plot_reconstruction(path, time_min, actual, sdae, pca, channels, why, units, r2, title, code_dim):
+    fig, axes = subplots(len(channels), 1, figsize=(10, 2.3 * len(channels)), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, i in zip(axes, range(len(channels))):
+        ax.plot(time_min, actual[:, i], color="0.25", lw=0.8, label="actual (held out)")
+        ax.plot(time_min, sdae[:, i], color="C0", lw=1.2, label="SDAE reconstruction")
+        ax.plot(time_min, pca[:, i], color="C1", lw=0.9, ls="--", label=f"PCA-{code_dim} reconstruction")
+        unit = units.get(channels[i], "")
+        ax.set_ylabel(f"{channels[i]}\n[{unit}]" if unit else channels[i], fontsize=8)
+        ax.set_title(
+            f"{channels[i]} ({why[i]}): held-out R² SDAE {r2['sdae'][i]:.3f}, "
+            f"PCA-{code_dim} {r2['pca'][i]:.3f}",
+            fontsize=9,
+        )
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=3, fontsize=8, frameon=False
+    )
+    axes[-1].set_xlabel("time since start of the shown held-out window [min]")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    save_figure(path, fig, dpi=110)
+
+
+def _channels_to_show(channels, target, z_train, r2_test, k=3):
+    """(channel, why) for the figure: the target, the worst-reconstructed other channel,
+    then the other channels least correlated with the target (what the target does not show)."""
+    shown = [(target, "target")] if target in channels else []
+    rest = [i for i, c in enumerate(channels) if c != target]
+    if not rest:
+        return shown
+    worst = min(rest, key=lambda i: r2_test[i])
+    shown.append((channels[worst], "worst reconstructed"))
+    rest.remove(worst)
+    if target in channels:
+        t = z_train[:, channels.index(target)]
+        r = np.abs(pearson(z_train[:, rest], t))
+        corr = dict(zip(rest, r))
+        rest.sort(key=lambda i: corr[i])
+    return shown + [(channels[i], "least correlated with the target") for i in rest[: k - 1]]
+
+
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``sdae`` (see the module docstring)."""
+    from pplc.seeding import torch_session
+
+    with torch_session(seed, threads):  # inference after fitting runs seeded and on these threads too
+        return _fit_and_score(inputs, Path(outdir), params, seed, threads, log)
+
+
+def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int, log) -> StageResult:
+    from pplc.sdae.estimator import SDAE
+
+    t_start = time.perf_counter()
+    selected = read_json(inputs["selected"])
+    table = read_channel_table(inputs["channels"])
+    target, action = table.target, table.action
+    channels = [c for c in selected["channels"] if c != action]
+    if len(channels) < len(selected["channels"]):
+        log(f"sdae: the action channel {action!r} was listed among the channels; it is not an input")
+    if target not in channels:
+        log(f"sdae: warning: the target {target!r} is not among the selected channels")
+
+    logs = read_clean_logs(inputs["logs"])
+    missing = [c for c in [action, *channels] if c not in logs.columns]
+    if missing:
+        raise UserInputError(f"selected channels missing from the clean logs: {missing}", file=inputs["logs"])
+    kept = np.isfinite(logs[[*channels, action]].to_numpy(dtype=float)).all(axis=1)
+    n_dropped = int((~kept).sum())
+    if n_dropped:
+        log(
+            f"sdae: dropping {n_dropped} of {len(logs)} rows with NaN/inf in the inputs or the action "
+            "(runs cut there)"
+        )
+        logs = drop_rows(logs, kept)
+    n = len(logs)
+    n_train = n_train_rows(logs)
+    if n_train < 2 or n - n_train < 2:
+        raise UserInputError(f"too few rows ({n_train} train, {n - n_train} held out) for the SDAE")
+    X = logs[channels].to_numpy(dtype=float)
+    X_train, X_test = X[:n_train], X[n_train:]
+    log(
+        f"sdae: {n} rows ({n_train} train, {n - n_train} held out), {len(channels)} channels, target {target}"
+    )
+
+    hp = {k: v for k, v in as_dict(params).items() if k != "threads"}
+    model = SDAE(**hp, seed=seed, threads=threads)
+    model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log)
+    log(f"sdae: fitted in {model.fit_seconds_:.1f} s")
+
+    # reconstruction: SDAE and its linear floor, PCA to code_dim components
+    from sklearn.decomposition import PCA
+
+    codes = model.encode(X)
+    rec = model.decode(codes)
+    mean, scale = model.mean_, model.scale_
+    Z = (X - mean) / scale
+    pca = PCA(n_components=min(model.code_dim, len(channels)), svd_solver="full", random_state=seed)
+    pca.fit(Z[:n_train])
+    rec_pca = pca.inverse_transform(pca.transform(Z)) * scale + mean
+
+    def block(sl, r):
+        m = regression_metrics(Z[sl], (r[sl] - mean) / scale)  # standardised: channels weigh equally
+        pc = per_column(X[sl], r[sl])
+        m["physical"] = {c: {k: float(pc[k][i]) for k in METRIC_NAMES} for i, c in enumerate(channels)}
+        return m
+
+    test, train = slice(n_train, None), slice(0, n_train)
+    sd_test, sd_train = block(test, rec), block(train, rec)
+    pca_test, pca_train = block(test, rec_pca), block(train, rec_pca)
+    std_only = {k: sd_test[k] for k in METRIC_NAMES}
+    metrics_json = {
+        **std_only,
+        "standardized": std_only,
+        "physical": sd_test["physical"],
+        "pca": {
+            **{k: pca_test[k] for k in METRIC_NAMES},
+            "physical": pca_test["physical"],
+            "train": {k: pca_train[k] for k in METRIC_NAMES},
+            "explained_variance_ratio": float(np.sum(pca.explained_variance_ratio_)),
+        },
+        "train": {k: sd_train[k] for k in METRIC_NAMES},
+        "target": target,
+        "action": action,
+        "channels": channels,
+        "n_train": n_train,
+        "n_test": n - n_train,
+        "n_channels": len(channels),
+        "code_dim": model.code_dim,
+        "n_dropped_nan": n_dropped,
+        "fit_seconds": model.fit_seconds_,
+        "params": model.get_params(),
+    }
+
+    # files
+    model_path = model.save(outdir / "model.pt")
+    codes_df = logs[list(FACT_COLUMNS)].copy()  # the data facts travel with the codes
+    for i in range(model.code_dim):
+        codes_df[f"code_{i}"] = codes[:, i]
+    codes_df[action] = logs[action].to_numpy(dtype=float)
+    codes_path, metrics_path = outdir / "codes.parquet", outdir / "metrics.json"
+    curve_path = outdir / "curve.csv"
+    write_parquet(codes_path, codes_df)
+    write_json(metrics_path, metrics_json)
+    curve = pd.DataFrame(model.history_, columns=["phase", "epoch", "train_loss", "val_loss"])
+    write_csv(curve_path, curve)
+
+    shown_why = _channels_to_show(
+        channels, target, Z[:n_train], [sd_test["physical"][c]["r2"] for c in channels]
+    )
+    shown, why = [c for c, _ in shown_why], [w for _, w in shown_why]
+    idx = [channels.index(c) for c in shown]
+    w = slice(n_train, min(n, n_train + 1800))  # the first 30 min (at 1 Hz) of the held-out part
+    ts = logs["timestamp"].iloc[w]
+    if np.issubdtype(ts.dtype, np.datetime64):
+        tmin = (ts - ts.iloc[0]).dt.total_seconds().to_numpy() / 60.0
+        start = str(ts.iloc[0])
+    else:
+        tmin = np.arange(len(ts)) / 60.0
+        start = f"row {n_train}"
+    fig_path = outdir / "reconstruction.png"
+    _plot_reconstruction(
+        fig_path,
+        tmin,
+        X[w][:, idx],
+        rec[w][:, idx],
+        rec_pca[w][:, idx],
+        shown,
+        why,
+        table.units(shown),
+        {
+            "sdae": [sd_test["physical"][c]["r2"] for c in shown],
+            "pca": [pca_test["physical"][c]["r2"] for c in shown],
+        },
+        f"SDAE ({len(channels)} channels → {model.code_dim} codes) on held-out data from {start}; "
+        f"mean R² SDAE {sd_test['r2']:.3f}, PCA-{model.code_dim} {pca_test['r2']:.3f}",
+        model.code_dim,
+    )
+
+    flat = {k: sd_test[k] for k in METRIC_NAMES}
+    flat.update({f"pca_{k}": pca_test[k] for k in METRIC_NAMES})
+    flat.update({f"train_{k}": sd_train[k] for k in METRIC_NAMES})
+    flat.update({f"pca_train_{k}": pca_train[k] for k in METRIC_NAMES})
+    if target in channels:
+        flat.update({f"target_{k}": sd_test["physical"][target][k] for k in METRIC_NAMES})
+        flat.update({f"pca_target_{k}": pca_test["physical"][target][k] for k in METRIC_NAMES})
+    r2s = [sd_test["physical"][c]["r2"] for c in channels]
+    flat["r2_min_channel"] = float(min(r2s))
+    flat.update({f"r2_{c}": sd_test["physical"][c]["r2"] for c in channels})
+    flat.update(
+        n_train=float(n_train),
+        n_test=float(n - n_train),
+        n_channels=float(len(channels)),
+        code_dim=float(model.code_dim),
+        n_dropped_nan=float(n_dropped),
+        fit_seconds=float(model.fit_seconds_),
+    )
+    curves = {}
+    for phase in dict.fromkeys(r["phase"] for r in model.history_):
+        rows = [r for r in model.history_ if r["phase"] == phase]
+        curves[f"sdae_{phase}_train_loss"] = [r["train_loss"] for r in rows]
+        curves[f"sdae_{phase}_val_loss"] = [r["val_loss"] for r in rows]
+    log(
+        f"sdae: held-out R² {sd_test['r2']:.4f} EVS {sd_test['evs']:.4f} "
+        f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
+        f"worst channel R² {min(r2s):.3f}; {time.perf_counter() - t_start:.1f} s in all"
+    )
+    return StageResult(
+        metrics=flat,
+        params={"n_channels": len(channels)},
+        artifacts=[model_path, codes_path, metrics_path, curve_path, fig_path],
+        curves=curves,
+    )
+
+
+STAGE = Stage(
+    name="sdae",
+    help="stacked denoising autoencoder to 7 codes (source §3.1.2, Table 1)",
+    inputs={
+        "logs": Input("ingest's clean logs.parquet"),
+        "selected": Input("screen's selected.json"),
+        "channels": Input("ingest's channels.csv (roles, units)"),
+    },
+    params=Params,
+    run=run,
+    threads=True,
+)
