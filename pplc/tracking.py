@@ -14,14 +14,21 @@ its UI can compare runs (improved vs conventional CNN, TD3 vs DDPG).
 - Parallel jobs share one sqlite file: every call retries on
   ``database is locked``. Metrics go in batches (``log_batch``), curves as
   stepped metrics, one batch per job rather than one call per value.
+- A metric that is NaN or infinite is logged as it is (MLflow stores NaN and
+  ±inf) and the run is tagged ``diverged=true``: a diverged run must not look
+  like a run with a missing value. A value that is not a number at all is a
+  bug in the stage and raises.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import subprocess
 import time
 from pathlib import Path
+
+from pplc.io import write_text
 
 PARENT_FILE = Path(".mlflow") / "parent_run_id"
 CONFIG_HASH_FILE = Path(".mlflow") / "config_hash"
@@ -93,11 +100,7 @@ def start_parent(results_root, experiment: str, config_hash: str, run_name: str 
     tags = {"config_hash": config_hash, "git_commit": git_commit(), "kind": "workflow"}
     run = _retry(c.create_run, exp_id, run_name=run_name, tags=tags)
     for name, value in ((PARENT_FILE, run.info.run_id), (CONFIG_HASH_FILE, config_hash)):
-        path = Path(results_root) / name
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text(value + "\n")
-        os.replace(tmp, path)
+        write_text(Path(results_root) / name, value + "\n")
     return run.info.run_id
 
 
@@ -150,9 +153,11 @@ def log_job(
     run_id = _retry(c.create_run, exp_id, run_name=name, tags=tags).info.run_id
 
     now = int(time.time() * 1000)
-    entries = [Metric(k, float(v), now, 0) for k, v in (metrics or {}).items() if _finite(v)]
+    entries = [Metric(k, _number(k, v), now, 0) for k, v in (metrics or {}).items()]
     for k, values in (curves or {}).items():
-        entries += [Metric(k, float(v), now, i) for i, v in enumerate(values) if _finite(v)]
+        entries += [Metric(k, _number(k, v), now, i) for i, v in enumerate(values)]
+    if any(not math.isfinite(m.value) for m in entries):
+        _retry(c.set_tag, run_id, "diverged", "true")
     plist = [Param(k, str(v)[:6000]) for k, v in _flatten(params or {}).items()]
     for i in range(0, len(plist), 100):  # MLflow: at most 100 params per batch
         _retry(c.log_batch, run_id, params=plist[i : i + 100])
@@ -165,12 +170,11 @@ def log_job(
     return run_id
 
 
-def _finite(v) -> bool:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        return False
-    return f == f and abs(f) != float("inf")
+def _number(name: str, v) -> float:
+    """A metric value as a float (NaN and ±inf kept); anything else is a bug in the stage."""
+    if v is None or isinstance(v, (str, bytes)):
+        raise TypeError(f"metric {name!r} is {v!r}, not a number")
+    return float(v)
 
 
 def _flatten(d: dict, prefix: str = "") -> dict:

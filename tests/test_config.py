@@ -60,12 +60,44 @@ def test_config_hash_is_stable_and_sensitive():
     assert config_hash(a) != config_hash(b)
 
 
-def test_schema_defaults_match_the_stage_defaults():
-    from pplc import reward, som
-    from pplc.dynamics import DEFAULT_PARAMS as DYNAMICS_DEFAULTS
+def test_schema_file_is_generated_from_the_stages_params():
+    from pplc.config import schema_yaml
+
+    path = ROOT / "workflow" / "schemas" / "config.schema.yaml"
+    assert path.read_text() == schema_yaml(), "regenerate: python -m pplc.config > " + str(path)
+
+
+def test_every_section_default_is_its_params_default():
+    """The config's defaults are the dataclasses' defaults (one source), for every stage's section."""
+    from pplc import params as P
+    from pplc import stages
 
     config = validate_config({})
-    assert config["som"] == som.DEFAULT_PARAMS
-    assert config["reward"] == reward.DEFAULT_PARAMS
-    dynamics = {k: v for k, v in config["dynamics"].items() if k not in ("archs", "threads")}
-    assert dynamics == DYNAMICS_DEFAULTS
+    for stage in stages.all_stages():
+        for f in P.fields(stage.params):
+            path = P.config_path(f, stage.name)
+            if path is None or path.startswith("data."):
+                continue
+            node = config
+            for key in path.split("."):
+                node = node[key]
+            assert node == P.as_dict(stage.params())[f.name], path
+
+
+def test_validation_needs_no_file_of_the_repository(tmp_path):
+    """A non-editable install (the package alone, no workflow/ beside it) validates a config."""
+    import shutil
+    import subprocess
+    import sys
+
+    shutil.copytree(ROOT / "pplc", tmp_path / "pplc", ignore=shutil.ignore_patterns("__pycache__"))
+    code = (
+        "import pplc; print(pplc.__file__); from pplc.config import validate_config; "
+        "print(validate_config({'sdae': {}})['sdae']['code_dim'])"
+    )
+    res = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120
+    )
+    assert res.returncode == 0, res.stderr
+    where, code_dim = res.stdout.split()
+    assert where.startswith(str(tmp_path)) and code_dim == "7"
