@@ -33,8 +33,11 @@ def test_clean_log_passes_through(tmp_path, logs_df):
     assert rc == 0
     clean = pd.read_parquet(out / "logs.parquet")
     assert len(clean) == len(logs_df)
-    assert list(clean.columns[:2]) == ["timestamp", "segment"]
+    assert list(clean.columns[:4]) == ["timestamp", "segment", "split", "run"]
     assert (clean["segment"] == 0).all()
+    n_train = int(len(clean) * 0.8)
+    assert (clean["split"].iloc[:n_train] == "train").all() and (clean["split"].iloc[n_train:] == "test").all()
+    assert clean["run"].tolist() == [0] * n_train + [1] * (len(clean) - n_train)  # a run never crosses the split
     np.testing.assert_allclose(clean["cv_pct"], logs_df["cv_pct"])
     table = pd.read_csv(out / "channels.csv")
     roles = dict(zip(table["name"], table["role"].fillna("")))
@@ -207,17 +210,19 @@ def test_hampel_leaves_steps_and_quantised_ramps_alone():
 
 def test_ingest_copes_with_the_plant_logs_imperfections(tmp_path):
     """Dropouts, spikes and a stuck sensor of the embedded dredger's logs are repaired, not invented."""
-    from pplc.ingest import IngestParams, Roles, ingest, roles_from_table
+    from pplc.channels import Roles, read_channel_table
+    from pplc.ingest import Params, run
     from pplc.plant import run_simulation
 
     sim = run_simulation(hours=1.0, seed=0)
     sim.logs.to_parquet(tmp_path / "logs.parquet", index=False)
     sim.channels.to_csv(tmp_path / "channels.csv", index=False)
-    roles = roles_from_table(tmp_path / "channels.csv")
+    roles = read_channel_table(tmp_path / "channels.csv").roles()
     assert isinstance(roles, Roles) and roles.target == "slurry_cv_pct"
     assert set(roles.safety) == {"density", "cutter_current", "pump_current", "vacuum", "velocity"}
     assert sim.logs.isna().any().any()  # the raw logs do have dropouts
-    ingest(tmp_path / "logs.parquet", tmp_path / "clean", roles, IngestParams(), tmp_path / "channels.csv")
+    inputs = {"logs": tmp_path / "logs.parquet", "channels": tmp_path / "channels.csv"}
+    run(inputs, tmp_path / "clean", Params(), log=lambda m: None)
     clean = pd.read_parquet(tmp_path / "clean" / "logs.parquet")
     rep = _report(tmp_path / "clean")
     assert not clean.isna().any().any()
@@ -227,8 +232,8 @@ def test_ingest_copes_with_the_plant_logs_imperfections(tmp_path):
     assert injected["spike_samples"] > 0
     # Most injected spikes are found, and the filter does not "repair" much more than was injected.
     assert 0.5 * injected["spike_samples"] <= totals["spikes"] <= 3 * injected["spike_samples"] + 20
-    if injected["stuck_samples"] >= IngestParams().stuck_run_s:
-        assert totals["stuck"] >= IngestParams().stuck_run_s
+    if injected["stuck_samples"] >= Params().stuck_run_s:
+        assert totals["stuck"] >= Params().stuck_run_s
     assert totals["interpolated"] >= int(sim.logs.isna().sum().sum() * 0.5)
     # The action (operator setpoint) is passed through untouched except where it was missing.
     raw_sp = sim.logs.set_index("timestamp")["swing_speed_setpoint_m_min"]
