@@ -143,6 +143,6 @@ def read_channel_table(path) -> ChannelTable:
     for col in ("alarm_low", "alarm_high"):
         table[col] = pd.to_numeric(table[col], errors="coerce")
     for col in ("unit", "subsystem", "description", "role", "concern"):
-        table[col] = table[col].fillna("").astype(str)
+        table[col] = table[col].astype(object).where(table[col].notna(), "").astype(str)
     table["name"] = table["name"].astype(str)
     return ChannelTable(table[list(CHANNEL_TABLE_COLUMNS)].set_index("name"), path)

@@ -9,7 +9,8 @@ from conftest import ROLE_ARGS, synthetic_logs
 from minepy import MINE
 
 from pplc.cli import main
-from pplc.screen import mic_scores, pearson, run_screen
+from pplc.metrics import pearson
+from pplc.screen import Params, mic_scores, plot_fig10, run
 
 
 @pytest.fixture(scope="module")
@@ -51,13 +52,16 @@ def test_mic_equals_minepy_and_resumes_from_cache(tmp_path):
     again = mic_scores(X, y, ["a", "b"], backend="minepy", cache_dir=tmp_path, log=lines.append)
     np.testing.assert_array_equal(values, again)
     assert "2 MIC values from the cache, 0 to compute" in lines[0]
+    lines.clear()  # the other backend does not take these values from the cache: the key names it
+    mic_scores(X, y, ["a", "b"], backend="pplc", cache_dir=tmp_path, log=lines.append)
+    assert not any("from the cache" in line for line in lines)
 
 
 def test_run_screen_selects_related_channels_and_keeps_safety(clean_dir, tmp_path):
     out = tmp_path / "screen"
-    res = run_screen(
-        clean_dir, out, mic_backend="minepy", threads=2, pearson_threshold=0.5, mic_threshold=0.5
-    )
+    inputs = {"logs": clean_dir / "logs.parquet", "channels": clean_dir / "channels.csv"}
+    params = Params(mic_backend="minepy", pearson_threshold=0.5, mic_threshold=0.5)
+    res = run(inputs, out, params, threads=2, log=lambda m: None)
     scores = pd.read_csv(out / "scores.csv")
     sel = json.loads((out / "selected.json").read_text())
     kept = set(scores.loc[scores["kept"], "channel"])
@@ -69,8 +73,32 @@ def test_run_screen_selects_related_channels_and_keeps_safety(clean_dir, tmp_pat
     assert sel["channels"][0] == "cv_pct" and "swing_m_min" not in sel["channels"]
     assert set(sel["safety"].values()) <= set(sel["channels"])  # safety channels always kept
     assert "swing_m_min" not in set(scores["channel"])
-    assert res["metrics"]["n_kept"] == len(kept)
-    assert (out / "fig10.png").stat().st_size > 10_000
+    assert res.metrics["n_kept"] == len(kept)
+    assert sel["n_train"] == int(800 * 0.8)  # ingest's split, not recomputed
+
+
+def test_fig10_draws_every_channel_coloured_by_its_fate():
+    scores = pd.DataFrame(
+        {
+            "channel": ["a", "b", "c", "d"],
+            "pearson": [0.9, -0.1, 0.05, 0.3],
+            "mic": [0.8, 0.6, 0.1, 0.2],
+            "kept": [True, True, False, True],
+        }
+    )
+    fig = plot_fig10(scores, 0.25, 0.25, safety_only=["d"])
+    top, bottom = fig.axes[:2]
+    colours = [tuple(round(c, 3) for c in bar.get_facecolor()[:3]) for bar in top.patches]
+    assert len(top.patches) == len(bottom.patches) == 4
+    from matplotlib.colors import to_rgb
+
+    blue, orange, grey = (
+        tuple(round(c, 3) for c in to_rgb(n)) for n in ("tab:blue", "tab:orange", "lightgray")
+    )
+    assert sorted(colours) == sorted([blue, blue, orange, grey])
+    heights = sorted(round(bar.get_height(), 3) for bar in top.patches)
+    assert heights == [0.05, 0.1, 0.3, 0.9]  # |Pearson|, signs dropped
+    assert [t.get_text() for t in bottom.get_xticklabels()] == ["a", "b", "d", "c"]  # by best score
 
 
 def test_running_totals_are_never_selected():
