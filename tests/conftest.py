@@ -66,3 +66,32 @@ def run_pplc(*args, cwd=ROOT, env=None, timeout=300) -> subprocess.CompletedProc
         text=True,
         timeout=timeout,
     )
+
+
+def write_clean(folder: Path, frame: pd.DataFrame, target: str, action: str, safety=None, train_fraction=0.8):
+    """Write ``frame`` as ingest would: ``logs.parquet`` with ``split`` and ``run``, and ``channels.csv``.
+
+    ``frame`` holds ``timestamp``, ``segment`` and the channels; ``safety``
+    maps a concern to its channel. Returns ``{"logs": ..., "channels": ...}``
+    (a stage's inputs).
+    """
+    from pplc.runs import chronological_split, run_ids
+
+    folder.mkdir(parents=True, exist_ok=True)
+    frame = frame.reset_index(drop=True)
+    split = chronological_split(len(frame), train_fraction)
+    facts = {"split": split, "run": run_ids(frame["segment"].to_numpy(), split)}
+    cols = [c for c in frame.columns if c not in ("timestamp", "segment")]
+    clean = pd.concat([frame[["timestamp", "segment"]], pd.DataFrame(facts), frame[cols]], axis=1)
+    clean.to_parquet(folder / "logs.parquet", index=False)
+    concern_of = {v: k for k, v in (safety or {}).items()}
+    role = {target: "target", action: "action", **dict.fromkeys(concern_of, "safety")}
+    pd.DataFrame(
+        {
+            "name": cols,
+            "unit": "",
+            "role": [role.get(c, "") for c in cols],
+            "concern": [concern_of.get(c, "") for c in cols],
+        }
+    ).to_csv(folder / "channels.csv", index=False)
+    return {"logs": folder / "logs.parquet", "channels": folder / "channels.csv"}

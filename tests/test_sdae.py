@@ -8,10 +8,24 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from conftest import write_clean
 from scipy.signal import lfilter
 
+from pplc.io import UserInputError
 from pplc.metrics import regression_metrics
-from pplc.sdae import SDAE, run_sdae
+from pplc.params import parse
+from pplc.sdae import SDAE
+from pplc.sdae.stage import Params, run
+
+
+def run_sdae(folder, frame, selected, out, params: dict, seed=0, log=lambda s: None):
+    """The stage on ``frame`` written as clean logs under ``folder``."""
+    inputs = write_clean(folder, frame, selected["target"], selected["action"])
+    (folder / "selected.json").write_text(json.dumps(selected))
+    return run(
+        {**inputs, "selected": folder / "selected.json"}, out, parse(Params, params), seed=seed, log=log
+    )
+
 
 TARGET, ACTION = "slurry_cv_pct", "swing_speed_setpoint_m_min"
 
@@ -206,10 +220,7 @@ def test_scaler_uses_training_rows_only(small, tmp_path):
     out = {}
     for name, frame in {"orig": df, "changed": changed}.items():
         d = tmp_path / name
-        d.mkdir()
-        frame.to_parquet(d / "logs.parquet")
-        (d / "selected.json").write_text(json.dumps(sel))
-        run_sdae(d / "logs.parquet", d / "selected.json", d / "out", kw, seed=0, log=lambda s: None)
+        run_sdae(d, frame, sel, d / "out", kw, seed=0)
         out[name] = torch.load(d / "out" / "model.pt", weights_only=True)
     assert torch.equal(out["orig"]["mean"], out["changed"]["mean"])
     assert torch.equal(out["orig"]["std"], out["changed"]["std"])
@@ -220,27 +231,28 @@ def test_scaler_uses_training_rows_only(small, tmp_path):
 def test_run_sdae_writes_the_contract(small, tmp_path):
     df, sel = small
     df = df.copy()
-    df.loc[100:104, "flow_m3_h"] = np.nan  # five bad rows: dropped, segment split there
-    df.to_parquet(tmp_path / "logs.parquet")
-    (tmp_path / "selected.json").write_text(json.dumps({**sel, "channels": [*sel["channels"], ACTION]}))
+    df.loc[100:104, "flow_m3_h"] = np.nan  # five bad rows: dropped, their run cut there
+    sel_with_action = {**sel, "channels": [*sel["channels"], ACTION]}
     lines = []
-    params = {k: v for k, v in FAST.items()}
-    res = run_sdae(
-        tmp_path / "logs.parquet", tmp_path / "selected.json", tmp_path / "sdae", params, 0, log=lines.append
-    )
+    params = dict(FAST)
+    res = run_sdae(tmp_path / "clean", df, sel_with_action, tmp_path / "sdae", params, 0, log=lines.append)
     out = tmp_path / "sdae"
     for f in ("model.pt", "codes.parquet", "metrics.json", "curve.csv", "reconstruction.png"):
         assert (out / f).stat().st_size > 0
-        assert str(out / f) in res["artifacts"]
+        assert out / f in res.artifacts
     assert any("dropping 5" in s for s in lines)
     assert any("finetune epoch" in s for s in lines)
 
     codes = pd.read_parquet(out / "codes.parquet")
-    assert list(codes.columns) == ["timestamp", "segment", "split", *[f"code_{i}" for i in range(5)], ACTION]
+    facts = ["timestamp", "segment", "split", "run"]
+    assert list(codes.columns) == [*facts, *[f"code_{i}" for i in range(5)], ACTION]
     assert len(codes) == len(df) - 5
     assert codes["split"].iloc[0] == "train" and codes["split"].iloc[-1] == "test"
-    assert (codes["split"] == "train").sum() == int(0.8 * len(codes))
-    assert codes["segment"].nunique() == 3  # 2 ingest segments, one split by the dropped rows
+    n_train = int(0.8 * len(df)) - 5  # the split of the clean logs, less the dropped rows
+    assert (codes["split"] == "train").sum() == n_train
+    assert codes["segment"].nunique() == 2
+    # runs: segment 0 cut by the dropped rows, segment 1 cut by the split
+    assert codes["run"].nunique() == 4
     assert codes[[f"code_{i}" for i in range(5)]].notna().all().all()
 
     m = json.loads((out / "metrics.json").read_text())
@@ -249,8 +261,8 @@ def test_run_sdae_writes_the_contract(small, tmp_path):
         assert set(m["physical"][TARGET]) == {"mae", "rmse", "r2", "evs"}
     assert ACTION not in m["physical"] and len(m["physical"]) == len(sel["channels"])
     assert (m["n_train"], m["n_test"], m["n_channels"], m["code_dim"]) == (
-        int(0.8 * len(codes)),
-        len(codes) - int(0.8 * len(codes)),
+        n_train,
+        len(codes) - n_train,
         len(sel["channels"]),
         5,
     )
@@ -261,19 +273,17 @@ def test_run_sdae_writes_the_contract(small, tmp_path):
 
     curve = pd.read_csv(out / "curve.csv")
     assert list(curve.columns) == ["phase", "epoch", "train_loss", "val_loss"]
-    assert {"mae", "rmse", "r2", "evs", "pca_r2", "pca_evs", "train_r2", "target_r2"} <= set(res["metrics"])
-    assert all(isinstance(v, float) for v in res["metrics"].values())
-    assert len(res["curves"]["sdae_finetune_val_loss"]) == FAST["finetune_epochs"]
-    assert res["params"]["code_dim"] == 5
+    assert {"mae", "rmse", "r2", "evs", "pca_r2", "pca_evs", "train_r2", "target_r2"} <= set(res.metrics)
+    assert all(isinstance(v, float) for v in res.metrics.values())
+    assert len(res.curves["sdae_finetune_val_loss"]) == FAST["finetune_epochs"]
+    assert m["params"]["code_dim"] == 5
 
     # the stage is deterministic: a rerun gives identical codes
-    run_sdae(
-        tmp_path / "logs.parquet", tmp_path / "selected.json", tmp_path / "again", params, 0, log=lines.append
-    )
+    run_sdae(tmp_path / "clean", df, sel_with_action, tmp_path / "again", params, 0)
     again = pd.read_parquet(tmp_path / "again" / "codes.parquet")
     pd.testing.assert_frame_equal(codes, again)
 
 
-def test_unknown_parameter_is_rejected(small, tmp_path):
-    with pytest.raises(KeyError, match="hiden"):
-        run_sdae(tmp_path / "x.parquet", tmp_path / "s.json", tmp_path, {"hiden": (8,)}, 0)
+def test_unknown_parameter_is_rejected():
+    with pytest.raises(UserInputError, match="hiden"):
+        parse(Params, {"hiden": (8,)}, "sdae")
