@@ -7,11 +7,18 @@ import json
 import numpy as np
 import pandas as pd
 import pytest
-from test_som import ALARMS, FAST, SAFETY, TARGET, dredger_logs, write_clean_dir
+from test_som import ALARMS, FAST, SAFETY, TARGET, dredger_logs, run_som, write_clean_dir
 
 from pplc.channels import SAFETY_CONCERNS
-from pplc.reward import RewardSpec, gaussian_thresholds, gaussian_z, reward, reward_components, run_reward
-from pplc.som import run_som
+from pplc.params import parse
+from pplc.reward import RewardSpec, gaussian_thresholds, gaussian_z, reward, reward_components
+from pplc.reward import stage as reward_stage
+
+
+def run_reward(inputs, som_dir, outdir, params=None, log=lambda _: None):
+    if som_dir is not None:
+        inputs = {**inputs, "contributions": som_dir / "contributions.csv"}
+    return reward_stage.run(inputs, outdir, parse(reward_stage.Params, params or {}, "reward"), log=log)
 
 
 @pytest.fixture
@@ -155,22 +162,21 @@ def stage(tmp_path_factory):
     root = tmp_path_factory.mktemp("reward")
     # a tight cutter-current alarm (130 A): its Gaussian threshold (~150 A) would lie beyond it
     alarms = {**ALARMS, "cutter_motor_current_a": (np.nan, 130.0)}
-    clean, selected = write_clean_dir(root, dredger_logs(n=4000, seed=0), alarms=alarms)
-    run_som(clean, selected, root / "som", params=FAST, seed=0, log=lambda _: None)
+    inputs = write_clean_dir(root, dredger_logs(n=4000, seed=0), alarms=alarms)
+    run_som(inputs, root / "som", params=FAST, seed=0)
     lines = []
-    res = run_reward(clean, selected, root / "som", root / "reward", {}, log=lines.append)
+    res = run_reward(inputs, root / "som", root / "reward", {}, log=lines.append)
     return root, res, lines
 
 
 def test_run_reward_writes_spec_and_baseline(stage):
     root, res, _ = stage
-    assert set(res) >= {"metrics", "params", "artifacts"}
-    assert [p.name for p in res["artifacts"]] == [
+    assert [p.name for p in res.artifacts] == [
         "spec.json",
         "operator_baseline.json",
         "operator_reward.png",
     ]
-    for p in res["artifacts"]:
+    for p in res.artifacts:
         assert p.exists() and p.stat().st_size > 0
     spec_json = json.loads((root / "reward" / "spec.json").read_text())
     assert spec_json["channels"] == [SAFETY[c] for c in SAFETY_CONCERNS]
@@ -186,10 +192,11 @@ def test_run_reward_writes_spec_and_baseline(stage):
             assert key in s
         assert set(s["violation_s_per_hour"]) == set(SAFETY_CONCERNS)
     assert base["train"]["rows"] + base["test"]["rows"] == base["all"]["rows"] == 4000
-    assert base["all"]["transitions"] == 4000 - 2  # one 60-s gap between the two segments
+    # no transition across the 60-s gap between the segments nor across the split (runs never cross it)
+    assert base["all"]["transitions"] == 4000 - 3
     assert base["all"]["alarm_episodes_per_hour"]["density"] > 0  # the aggressive stretch
     assert len(base["hourly"]) >= 1
-    assert "operator_reward_per_hour_test" in res["metrics"]
+    assert "operator_reward_per_hour_test" in res.metrics
 
 
 def test_thresholds_in_the_stage_never_beyond_the_alarms(stage):
@@ -239,11 +246,23 @@ def test_spec_round_trip(stage, tmp_path):
 
 
 def test_run_reward_without_som(tmp_path):
-    clean, selected = write_clean_dir(tmp_path, dredger_logs(n=1500, seed=2))
+    inputs = write_clean_dir(tmp_path, dredger_logs(n=1500, seed=2))
     lines = []
-    res = run_reward(clean, selected, None, tmp_path / "reward", {"confidence": 0.9}, log=lines.append)
+    run_reward(inputs, None, tmp_path / "reward", {"confidence": 0.9}, log=lines.append)
     spec = json.loads((tmp_path / "reward" / "spec.json").read_text())
     assert all(e["som_rank"] is None for e in spec["per_concern"])
     assert spec["threshold_method"]["z"] == pytest.approx(gaussian_z(0.9))
+    assert spec["params"]["confidence"] == 0.9
     assert any("role only" in line for line in lines)
-    assert res["params"]["confidence"] == 0.9
+
+
+def test_a_held_out_part_without_a_transition_is_reported_not_a_crash(tmp_path):
+    """One held-out row has no transition: the baseline says so (None) instead of failing to format it."""
+    inputs = write_clean_dir(tmp_path, dredger_logs(n=1500, seed=2), train_fraction=1499.5 / 1500)
+    lines = []
+    res = run_reward(inputs, None, tmp_path / "reward", log=lines.append)
+    base = json.loads((tmp_path / "reward" / "operator_baseline.json").read_text())
+    assert base["test"]["rows"] == 1 and base["test"]["transitions"] == 0
+    assert base["test"]["reward_mean_per_step"] is None
+    assert any("held out: n/a per step" in line for line in lines)
+    assert "operator_reward_per_step_test" not in res.metrics

@@ -13,8 +13,11 @@ import pandas as pd
 import pytest
 from minisom import MiniSom
 
+from pplc import som as som_stage
 from pplc.io import write_json
-from pplc.som import SOM, best_matching_units, contribution_degrees, run_som
+from pplc.params import parse
+from pplc.runs import chronological_split, run_ids
+from pplc.som import SOM, best_matching_units, contribution_degrees
 
 TARGET = "slurry_cv_pct"
 ACTION = "swing_speed_setpoint_m_min"
@@ -94,15 +97,24 @@ def dredger_logs(n: int = 4000, seed: int = 0, gap_at: int | None = None) -> pd.
     return df
 
 
-def write_clean_dir(root, df: pd.DataFrame, alarms: dict | None = None, channels: list | None = None):
-    """Write ``root/clean/{logs.parquet,channels.csv,report.json}`` and ``root/screen/selected.json``."""
+def write_clean_dir(
+    root, df: pd.DataFrame, alarms: dict | None = None, channels: list | None = None, train_fraction=0.8
+):
+    """Write ``root/clean/{logs.parquet,channels.csv}`` as ingest would, and ``root/screen/selected.json``.
+
+    Returns the inputs of the som and reward stages.
+    """
     alarms = ALARMS if alarms is None else alarms
     clean = root / "clean"
     clean.mkdir(parents=True, exist_ok=True)
+    split = chronological_split(len(df), train_fraction)
+    df = df.copy()
+    df.insert(2, "split", split)
+    df.insert(3, "run", run_ids(df["segment"].to_numpy(), split))
     df.to_parquet(clean / "logs.parquet", index=False)
     concern_of = {ch: c for c, ch in SAFETY.items()}
     rows = []
-    for name in df.columns[2:]:
+    for name in df.columns[4:]:
         role = (
             "target"
             if name == TARGET
@@ -126,13 +138,19 @@ def write_clean_dir(root, df: pd.DataFrame, alarms: dict | None = None, channels
             }
         )
     pd.DataFrame(rows).to_csv(clean / "channels.csv", index=False)
-    roles = {"timestamp": "timestamp", "target": TARGET, "action": ACTION, "safety": SAFETY}
-    write_json(clean / "report.json", {"roles": roles, "rows_out": len(df)})
     if channels is None:
-        channels = [TARGET, *[c for c in df.columns[2:] if c not in (TARGET, ACTION)]]
+        channels = [TARGET, *[c for c in df.columns[4:] if c not in (TARGET, ACTION)]]
     selected = {"target": TARGET, "action": ACTION, "channels": channels, "safety": SAFETY}
     write_json(root / "screen" / "selected.json", selected)
-    return clean, root / "screen" / "selected.json"
+    return {
+        "logs": clean / "logs.parquet",
+        "channels": clean / "channels.csv",
+        "selected": root / "screen" / "selected.json",
+    }
+
+
+def run_som(inputs, outdir, params=None, seed=0, log=lambda _: None):
+    return som_stage.run(inputs, outdir, parse(som_stage.Params, params or {}, "som"), seed=seed, log=log)
 
 
 FAST = {"rows": 8, "cols": 8, "sigma": 2.0, "iterations": 3000, "top_k": 5}
@@ -166,8 +184,18 @@ def test_som_is_deterministic_with_a_seed():
     np.testing.assert_array_equal(a.weights_, b.weights_)
     assert not np.array_equal(a.weights_, c.weights_)
     assert a.quantization_error(X) == b.quantization_error(X)
-    assert 0 <= a.topographic_error(X) <= 1
     assert a.hits(X).sum() == len(X)
+
+
+def test_training_orders_the_map():
+    """A trained map keeps neighbours together (low topographic error), its weights shuffled do not."""
+    X = dredger_logs(n=1500, seed=1)[[TARGET, "mixture_density_t_m3", "noise_a"]].to_numpy()
+    som = SOM(rows=6, cols=6, iterations=1500, seed=3).fit(X)
+    shuffled = SOM(rows=6, cols=6, iterations=1, seed=3).fit(X)
+    flat = som.weights_.reshape(-1, som.weights_.shape[2])
+    shuffled.weights_ = np.random.default_rng(0).permutation(flat).reshape(som.weights_.shape)
+    assert som.topographic_error(X) < 0.5 * shuffled.topographic_error(X)
+    assert som.quantization_error(X) == pytest.approx(shuffled.quantization_error(X))  # same node set
 
 
 def test_quantization_error_uses_the_cosine_winner():
@@ -204,18 +232,17 @@ def test_contribution_degrees_by_hand():
 @pytest.fixture(scope="module")
 def som_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("som")
-    clean, selected = write_clean_dir(root, dredger_logs(n=4000, seed=0))
-    res = run_som(clean, selected, root / "som", params=FAST, seed=0, log=lambda _: None)
-    return root, res
+    inputs = write_clean_dir(root, dredger_logs(n=4000, seed=0))
+    res = run_som(inputs, root / "som", params=FAST, seed=0)
+    return root, inputs, res
 
 
 def test_run_som_writes_contributions_and_planes(som_run):
-    root, res = som_run
-    assert set(res) >= {"metrics", "params", "artifacts"}
+    root, _, res = som_run
     for key in ("quantization_error", "topographic_error", "n_channels", "fit_seconds"):
-        assert key in res["metrics"]
-    assert [p.name for p in res["artifacts"]] == ["contributions.csv", "planes.png"]
-    for p in res["artifacts"]:
+        assert key in res.metrics
+    assert [p.name for p in res.artifacts] == ["contributions.csv", "planes.png"]
+    for p in res.artifacts:
         assert p.exists() and p.stat().st_size > 0
     table = pd.read_csv(root / "som" / "contributions.csv")
     assert list(table.columns[:3]) == ["channel", "contribution", "rank"]
@@ -230,21 +257,18 @@ def test_run_som_writes_contributions_and_planes(som_run):
         for noise in ("noise_a", "noise_b"):
             assert rank[related] < rank[noise]
     assert table.loc[table["channel"] == "mixture_density_t_m3", "concern"].item() == "density"
-    assert res["params"]["rows"] == 8 and res["params"]["max_rows"] == 20000
+    assert res.metrics["n_train"] == int(4000 * 0.8)  # ingest's split
 
 
 def test_run_som_is_deterministic_and_subsamples(tmp_path, som_run):
-    root, _ = som_run
+    root, inputs, _ = som_run
     selected = json.loads((root / "screen" / "selected.json").read_text())
     assert selected["target"] == TARGET
     lines = []
-    run_som(root / "clean", root / "screen" / "selected.json", tmp_path / "a", FAST, seed=0, log=lines.append)
+    run_som(inputs, tmp_path / "a", FAST, seed=0, log=lines.append)
     a = pd.read_csv(tmp_path / "a" / "contributions.csv")
     b = pd.read_csv(root / "som" / "contributions.csv")
     pd.testing.assert_frame_equal(a, b)
-    res = run_som(
-        root / "clean", root / "screen" / "selected.json", tmp_path / "c", {**FAST, "max_rows": 1000}, seed=0,
-        log=lines.append,
-    )  # fmt: skip
-    assert res["metrics"]["n_rows_fit"] == 1000
+    res = run_som(inputs, tmp_path / "c", {**FAST, "max_rows": 1000}, seed=0, log=lines.append)
+    assert res.metrics["n_rows_fit"] == 1000
     assert any("subsampled 1000" in line for line in lines)
