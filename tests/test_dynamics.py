@@ -19,12 +19,37 @@ from pplc.dynamics import (
     WindowData,
     fit_dynamics,
     plot_fig11_compare,
-    run_dynamics,
     stack_windows,
     window_index,
 )
+from pplc.dynamics.params import Params
+from pplc.dynamics.stage import run
 from pplc.dynamics.train import _Member
+from pplc.io import UserInputError
 from pplc.metrics import regression_metrics
+from pplc.params import parse
+from pplc.runs import run_ids
+
+
+def with_runs(frame: pd.DataFrame) -> pd.DataFrame:
+    """The ``run`` column ingest would write: cut at segments, the split and gaps in the time stamps."""
+    steps = frame["timestamp"].diff().dt.total_seconds().to_numpy()
+    contiguous = np.concatenate([[True], steps[1:] == 1.0])
+    frame["run"] = run_ids(frame["segment"].to_numpy(), frame["split"].to_numpy(), contiguous)
+    return frame
+
+
+def run_dynamics(sdae_dir, out, arch, params, seed=0, log=lambda _: None, checkpoint=None):
+    """The stage on the fixture's folders, as the rule calls it."""
+    inputs = {
+        "codes": sdae_dir / "codes.parquet",
+        "sdae": sdae_dir / "model.pt",
+        "channels": sdae_dir.parent / "clean" / "channels.csv",
+    }
+    if checkpoint is not None:
+        inputs["checkpoint"] = checkpoint
+    return run(inputs, out, parse(Params, {**params, "arch": arch}, "dynamics"), seed=seed, log=log)
+
 
 ACTION = "swing_speed_setpoint_m_min"
 CODES = [f"code_{i}" for i in range(7)]
@@ -67,7 +92,7 @@ def code_system(n: int = 3000, seed: int = 0, noise: float = 0.003, cut: float =
     frame.insert(1, "segment", (np.arange(n) >= int(cut * n)).astype("int64"))
     frame.insert(2, "split", np.where(np.arange(n) < int(0.8 * n), "train", "test"))
     frame[ACTION] = u
-    return frame
+    return with_runs(frame)
 
 
 def _lag(x, tau):
@@ -124,7 +149,7 @@ def _crafted(gap_at: int | None = None) -> pd.DataFrame:
     ts = np.arange(n, dtype=float)
     if gap_at is not None:
         ts[gap_at:] += 10  # a 10 s hole inside segment 1
-    return pd.DataFrame(
+    frame = pd.DataFrame(
         {
             "timestamp": pd.Timestamp("2024-01-01") + pd.to_timedelta(ts, unit="s"),
             "segment": [0] * 8 + [1] * 12 + [2] * 10,
@@ -133,6 +158,7 @@ def _crafted(gap_at: int | None = None) -> pd.DataFrame:
             ACTION: np.arange(n, dtype=float),
         }
     )
+    return with_runs(frame)
 
 
 def test_windows_never_cross_segments_or_the_split():
@@ -141,12 +167,13 @@ def test_windows_never_cross_segments_or_the_split():
     # seg 0 = rows 0-7, seg 1 = 8-19, seg 2 = 20-29 with the split at row 24
     assert idx["train"].tolist() == [2, 3, 4, 5, 6, *range(10, 19), 22]
     assert idx["test"].tolist() == [26, 27, 28]
-    # a hole in the time stamps cuts as well (rows 8-13 and 14-19)
+    # a hole in the time stamps (a run ends there) cuts as well (rows 8-13 and 14-19)
     idx = window_index(_crafted(gap_at=14), window=3)
     assert idx["train"].tolist() == [2, 3, 4, 5, 6, 10, 11, 12, 16, 17, 18, 22]
     # the property itself, for the source's window of 7, on data with four segments
     f = code_system(600, cut=0.3)
     f.loc[400:, "segment"] = 2
+    f = with_runs(f)
     for name, ends in window_index(f, window=7).items():
         assert len(ends) > 0
         for t in ends:
@@ -364,6 +391,11 @@ def sdae_dir(tmp_path_factory):
     sdae.fit(logs[channels].iloc[:n_train])
     (d / "screen").mkdir()
     (d / "screen" / "selected.json").write_text(json.dumps(selected))
+    (d / "clean").mkdir()
+    table = pd.DataFrame(
+        {"name": [*channels, ACTION], "role": ["target"] + [""] * (len(channels) - 1) + ["action"]}
+    )
+    table.to_csv(d / "clean" / "channels.csv", index=False)
     sdae.save(d / "sdae" / "model.pt")
     codes = sdae.encode(logs[channels])
     frame = pd.DataFrame(
@@ -375,7 +407,7 @@ def sdae_dir(tmp_path_factory):
             ACTION: logs[ACTION],
         }
     )
-    frame.to_parquet(d / "sdae" / "codes.parquet", index=False)
+    with_runs(frame).to_parquet(d / "sdae" / "codes.parquet", index=False)
     return d / "sdae"
 
 
@@ -386,11 +418,13 @@ def test_run_dynamics_writes_the_contract(sdae_dir, tmp_path):
         lines = []
         out = tmp_path / arch
         p = {**params, **({"ensemble": k} if k else {})}
-        res = run_dynamics(sdae_dir, out, arch, p, seed=0, log=lines.append)
+        ckpt = tmp_path / "scratch" / arch
+        res = run_dynamics(sdae_dir, out, arch, p, seed=0, log=lines.append, checkpoint=ckpt)
         results[arch] = res
         for f in ("model.pt", "metrics.json", "curve.csv", "fig11.png"):
-            assert (out / f).stat().st_size > 0 and str(out / f) in res["artifacts"]
-        assert not (out / "checkpoint.pt").exists()
+            assert (out / f).stat().st_size > 0 and out / f in res.artifacts
+        assert not (ckpt / "checkpoint.pt").exists()  # written per epoch, removed when done
+        assert sorted(p.name for p in out.iterdir()) == ["curve.csv", "fig11.png", "metrics.json", "model.pt"]
         assert sum(f"{arch} epoch" in s for s in lines) == 2
 
         m = json.loads((out / "metrics.json").read_text())
@@ -414,20 +448,20 @@ def test_run_dynamics_writes_the_contract(sdae_dir, tmp_path):
         curve = pd.read_csv(out / "curve.csv")
         assert list(curve.columns[:4]) == ["epoch", "train_loss", "val_loss", "val_accuracy"]
         assert curve["epoch"].tolist() == [1, 2]
-        assert res["curves"]["val_loss"] == pytest.approx(curve["val_loss"].tolist())
-        assert all(len(v) == 2 for v in res["curves"].values())
+        assert res.curves["val_loss"] == pytest.approx(curve["val_loss"].tolist())
+        assert all(len(v) == 2 for v in res.curves.values())
 
         model = DynamicsModel.load(out / "model.pt")  # weights_only inside
         codes = pd.read_parquet(sdae_dir / "codes.parquet")
         train = codes[codes["split"] == "train"]
         assert model.action_low == train[ACTION].min() and model.action_high == train[ACTION].max()
         assert model.ensemble_size == m["ensemble"]
-        assert all(isinstance(v, float) for v in res["metrics"].values())
-        metric_names[arch] = {k for k in res["metrics"] if not k.startswith("uncertainty_")}
+        assert all(isinstance(v, float) for v in res.metrics.values())
+        metric_names[arch] = {k for k in res.metrics if not k.startswith("uncertainty_")}
     assert metric_names["improved"] == metric_names["conventional"]
     need = {"mae", "rmse", "r2", "evs", "physical_r2", "rollout_r2_10", "rollout_r2_60", "rollout_r2_300"}
     assert need <= metric_names["improved"]
-    assert "uncertainty_spearman_pooled" in results["improved"]["metrics"]
+    assert "uncertainty_spearman_pooled" in results["improved"].metrics
 
     fig = plot_fig11_compare(
         {a: pd.read_csv(tmp_path / a / "curve.csv") for a in ("improved", "conventional")}
@@ -438,7 +472,7 @@ def test_run_dynamics_writes_the_contract(sdae_dir, tmp_path):
 
 
 def test_unknown_parameter_is_rejected(sdae_dir, tmp_path):
-    with pytest.raises(KeyError, match="epoch"):
+    with pytest.raises(UserInputError, match="dynamics.epoch"):
         run_dynamics(sdae_dir, tmp_path, "improved", {"epoch": 3})
-    with pytest.raises(ValueError, match="architecture"):
+    with pytest.raises(UserInputError, match="dynamics.arch"):
         run_dynamics(sdae_dir, tmp_path, "resnet", {})
