@@ -139,6 +139,10 @@ def log_job(
     """
     from mlflow.entities import Metric, Param
 
+    now = int(time.time() * 1000)  # values checked before a run exists, so a bug leaves no half-run
+    entries = [Metric(k, _number(k, v), now, 0) for k, v in (metrics or {}).items()]
+    for k, values in (curves or {}).items():
+        entries += [Metric(k, _number(k, v), now, i) for i, v in enumerate(values)]
     c = client(results_root)
     exp_id = ensure_experiment(results_root, experiment)
     wildcards = dict(wildcards or {})
@@ -152,10 +156,6 @@ def log_job(
     name = rule + (f"[{wc_text}]" if wc_text else "")
     run_id = _retry(c.create_run, exp_id, run_name=name, tags=tags).info.run_id
 
-    now = int(time.time() * 1000)
-    entries = [Metric(k, _number(k, v), now, 0) for k, v in (metrics or {}).items()]
-    for k, values in (curves or {}).items():
-        entries += [Metric(k, _number(k, v), now, i) for i, v in enumerate(values)]
     if any(not math.isfinite(m.value) for m in entries):
         _retry(c.set_tag, run_id, "diverged", "true")
     plist = [Param(k, str(v)[:6000]) for k, v in _flatten(params or {}).items()]

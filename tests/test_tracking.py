@@ -1,9 +1,12 @@
 """MLflow tracking against a real sqlite store: parent/child runs, parallel writers."""
 
+import math
+import re
 import subprocess
 import sys
 import textwrap
 
+import pytest
 from mlflow.tracking import MlflowClient
 
 from pplc import tracking
@@ -42,7 +45,9 @@ def test_parent_and_child_runs_with_tags_metrics_curves_artifacts(tmp_path, monk
     assert run.data.tags["rule"] == "dynamics"
     assert run.data.tags["wildcards"] == "arch=improved"
     assert run.data.tags["config_hash"] == "abc123"
-    assert len(run.data.tags["git_commit"]) in (40, len("unknown"))
+    assert re.fullmatch("[0-9a-f]{40}", run.data.tags["git_commit"])  # the tests run inside the repository
+    assert math.isnan(run.data.metrics.pop("bad"))  # a NaN reaches MLflow as NaN ...
+    assert run.data.tags["diverged"] == "true"  # ... and says the run diverged
     assert run.data.metrics == {"mae": 0.5, "r2": 0.97, "val_loss": 1.0}
     assert run.data.params == {"lr": "0.001", "net.width": "64"}
     history = c.get_metric_history(child, "val_loss")
@@ -82,3 +87,15 @@ def test_jobs_take_the_invocations_config_hash(tmp_path, monkeypatch):
     child = tracking.log_job(root, "exp", "screen", metrics={"n_kept": 3})
     run = MlflowClient(tracking.tracking_uri(root)).get_run(child)
     assert run.data.tags["config_hash"] == "cafe01"
+
+
+def test_finite_runs_are_not_tagged_diverged_and_a_non_number_is_a_bug(tmp_path, monkeypatch):
+    monkeypatch.delenv("MLFLOW_TRACKING_URI", raising=False)
+    root = tmp_path / "results"
+    child = tracking.log_job(root, "exp", "som", metrics={"qe": 0.2}, curves={"loss": [1.0, float("inf")]})
+    run = MlflowClient(tracking.tracking_uri(root)).get_run(child)
+    assert run.data.tags["diverged"] == "true"  # an infinite loss is divergence too
+    child = tracking.log_job(root, "exp", "som", metrics={"qe": 0.2})
+    assert "diverged" not in MlflowClient(tracking.tracking_uri(root)).get_run(child).data.tags
+    with pytest.raises(TypeError, match="'qe'"):
+        tracking.log_job(root, "exp", "som", metrics={"qe": None})
