@@ -45,7 +45,7 @@ def test_bad_config_stops_before_any_job(tmp_path):
     cfg.write_text(yaml.safe_dump({"results": str(tmp_path / "r"), "ingest": {"max_interp_s": -5}}))
     res = snakemake("--configfile", cfg)
     assert res.returncode != 0
-    assert "invalid config key 'ingest.max_interp_s'" in res.stderr
+    assert "invalid config key 'ingest.max_interp_s'" in res.stdout + res.stderr
     assert not (tmp_path / "r").exists()
 
 
@@ -190,31 +190,59 @@ def smoke_run(tmp_path_factory):
     return root, time.time() - start
 
 
+def _declared_outputs(root) -> set[str]:
+    """Every output the rules declare for the smoke config (``snakemake --list-... `` via a dry run)."""
+    res = snakemake("-n", "-F", "--configfile", "tests/smoke.yaml", "--config", f"results={root}", "-p")
+    assert res.returncode == 0, res.stderr[-2000:]
+    outs = set()
+    for line in res.stdout.splitlines():
+        line = line.strip()
+        if line.startswith("output:"):
+            outs |= {p.strip() for p in line[len("output:") :].split(",")}
+    return outs
+
+
 def test_smoke_dag_end_to_end(smoke_run):
+    """Every rule's files hold what their contract says, and nothing undeclared is written."""
     root, seconds = smoke_run
     print(f"smoke DAG: {seconds:.0f} s")
-    for path in [
-        "raw/logs.parquet",
-        "raw/channels.csv",
-        "raw/fig9.png",
-        "clean/logs.parquet",
-        "clean/report.json",
-        "screen/scores.csv",
-        "screen/selected.json",
-        "screen/fig10.png",
-        "sdae/model.pt",
-        "sdae/codes.parquet",
-        "sdae/metrics.json",
-        "som/contributions.csv",
-        "reward/spec.json",
-        "reward/operator_baseline.json",
-        "dynamics/improved/model.pt",
-        "dynamics/conventional/metrics.json",
-        "dynamics/fig11.png",
-    ]:
-        assert (root / path).is_file(), path
+    # every file written is a declared output, or a log, benchmark, resume cache or the MLflow store
+    declared = _declared_outputs(root)
+    bookkeeping = ("logs/", "benchmarks/", "cache/", "mlartifacts/", ".mlflow/", "mlflow.db")
+    for path in root.rglob("*"):
+        rel = path.relative_to(root).as_posix()
+        if path.is_dir() or rel.startswith(bookkeeping):
+            continue
+        assert str(path) in declared or any(str(path).startswith(d + "/") for d in declared), rel
+
+    clean = pd.read_parquet(root / "clean" / "logs.parquet")
+    assert list(clean.columns[:4]) == ["timestamp", "segment", "split", "run"]
+    assert (clean["split"] == "train").sum() == int(0.8 * len(clean))
+    assert (clean["split"].iloc[: int(0.8 * len(clean))] == "train").all()  # chronological
+    for _, run in clean.groupby("run"):
+        assert run["segment"].nunique() == 1 and run["split"].nunique() == 1
+        assert (run["timestamp"].diff().dropna().dt.total_seconds() == 1).all()
+    codes = pd.read_parquet(root / "sdae" / "codes.parquet")
+    pd.testing.assert_frame_equal(codes[["timestamp", "segment", "split", "run"]], clean.iloc[:, :4])
+
+    table = pd.read_csv(root / "clean" / "channels.csv", keep_default_na=False)
+    role = dict(zip(table["name"], table["role"]))
+    selected = json.loads((root / "screen" / "selected.json").read_text())
+    assert role[selected["channels"][0]] == "target" and role[selected["action"]] == "action"
+    assert set(selected["channels"]) <= set(clean.columns) and selected["action"] not in selected["channels"]
+    spec = json.loads((root / "reward" / "spec.json").read_text())
+    concern = dict(zip(table["name"], table["concern"]))
+    assert [concern[c] for c in spec["channels"]] == spec["concerns"]
+
+    summary = json.loads((root / "raw" / "summary.json").read_text())
+    assert summary["rows"] == 3600 and summary["n_channels"] > 100
     metrics = json.loads((root / "sdae" / "metrics.json").read_text())
     assert {"mae", "rmse", "r2", "evs"} <= set(metrics)
+    assert metrics["n_train"] == (codes["split"] == "train").sum()
+    for arch in ("improved", "conventional"):
+        m = json.loads((root / "dynamics" / arch / "metrics.json").read_text())
+        assert m["arch"] == arch and m["n_train_windows"] > 0 and m["n_test_windows"] > 0
+        assert m["ensemble"] == (2 if arch == "improved" else 1)  # smoke.yaml: ensemble 2
     for rule in ("simulate", "ingest", "screen", "sdae", "som", "reward", "dynamics_improved"):
         assert (root / "logs" / f"{rule}.log").exists()
 
@@ -247,6 +275,12 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
     assert all(r.data.tags["mlflow.parentRunId"] == parents[0].info.run_id for r in children.values())
     for key in ("mae", "rmse", "r2", "evs"):
         assert key in children["sdae"].data.metrics
+    simulate = children["simulate"].data  # the plant's measured facts and its parameters
+    assert simulate.metrics["rows"] == 3600 and "alarm_episodes_total" in simulate.metrics
+    assert (
+        simulate.params["hours"] == "1.0" and "plant.vessel.pipeline.discharge_diameter_m" in simulate.params
+    )
+    assert children["ingest"].data.params["window"] == "7" and children["sdae"].data.params["seed"] == "0"
     artifacts = {a.path for a in c.list_artifacts(children["screen"].info.run_id)}
     assert "fig10.png" in artifacts
     artifacts = {a.path for a in c.list_artifacts(children["som"].info.run_id)}
