@@ -81,6 +81,16 @@ def stage_args(name, outdir, seed=None, **scratch):
     return args
 
 
+def ingest_inputs(wildcards):
+    """The embedded dredger's logs and channel table, or the user's file (and table, if given)."""
+    if USE_PLANT:
+        return {"logs": out("raw/logs.parquet"), "channels": out("raw/channels.csv")}
+    inputs = {"logs": config["data"]["path"]}
+    if config["data"].get("channels"):
+        inputs["channels"] = config["data"]["channels"]
+    return inputs
+
+
 def all_targets():
     targets = [
         out("clean/report.json"),

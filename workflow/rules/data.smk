@@ -16,19 +16,10 @@ rule simulate:
         out("benchmarks/simulate.tsv")
     threads: 1
     params:
+        py=PY,
         cli=stage_args("simulate", "raw", seed=config["simulate"]["seed"]),
     shell:
-        "{PY} -m pplc simulate {params.cli} 2> {log}"
-
-
-def ingest_inputs(wildcards):
-    """The embedded dredger's logs and channel table, or the user's file (and table, if given)."""
-    if USE_PLANT:
-        return {"logs": out("raw/logs.parquet"), "channels": out("raw/channels.csv")}
-    inputs = {"logs": config["data"]["path"]}
-    if config["data"].get("channels"):
-        inputs["channels"] = config["data"]["channels"]
-    return inputs
+        "{params.py} -m pplc simulate {params.cli} 2> {log}"
 
 
 rule ingest:
@@ -44,6 +35,7 @@ rule ingest:
         out("benchmarks/ingest.tsv")
     threads: 1
     params:
+        py=PY,
         cli=stage_args("ingest", "clean"),
     shell:
-        "{PY} -m pplc ingest {params.cli} 2> {log}"
+        "{params.py} -m pplc ingest {params.cli} 2> {log}"

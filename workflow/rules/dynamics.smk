@@ -19,11 +19,12 @@ rule dynamics:
         arch="improved|conventional",
     threads: config["dynamics"]["threads"]
     params:
+        py=PY,
         cli=stage_args(
             "dynamics", "dynamics/{arch}", checkpoint="cache/dynamics/{arch}"
         ),
     shell:
-        "{PY} -m pplc dynamics {params.cli} 2> {log}"
+        "{params.py} -m pplc dynamics {params.cli} 2> {log}"
 
 
 rule dynamics_compare:
@@ -43,6 +44,7 @@ rule dynamics_compare:
         out("benchmarks/dynamics_compare.tsv")
     threads: 1
     params:
+        py=PY,
         cli=stage_args("dynamics-compare", "dynamics"),
     shell:
-        "{PY} -m pplc dynamics-compare {params.cli} 2> {log}"
+        "{params.py} -m pplc dynamics-compare {params.cli} 2> {log}"

@@ -19,9 +19,10 @@ rule screen:
         out("benchmarks/screen.tsv")
     threads: config["screen"]["threads"]
     params:
+        py=PY,
         cli=stage_args("screen", "screen", cache="cache/screen"),
     shell:
-        "{PY} -m pplc screen {params.cli} 2> {log}"
+        "{params.py} -m pplc screen {params.cli} 2> {log}"
 
 
 rule sdae:
@@ -45,6 +46,7 @@ rule sdae:
         out("benchmarks/sdae.tsv")
     threads: config["sdae"]["threads"]
     params:
+        py=PY,
         cli=stage_args("sdae", "sdae"),
     shell:
-        "{PY} -m pplc sdae {params.cli} 2> {log}"
+        "{params.py} -m pplc sdae {params.cli} 2> {log}"

@@ -17,9 +17,10 @@ rule som:
         out("benchmarks/som.tsv")
     threads: 1
     params:
+        py=PY,
         cli=stage_args("som", "som"),
     shell:
-        "{PY} -m pplc som {params.cli} 2> {log}"
+        "{params.py} -m pplc som {params.cli} 2> {log}"
 
 
 rule reward:
@@ -41,6 +42,7 @@ rule reward:
         out("benchmarks/reward.tsv")
     threads: 1
     params:
+        py=PY,
         cli=stage_args("reward", "reward"),
     shell:
-        "{PY} -m pplc reward {params.cli} 2> {log}"
+        "{params.py} -m pplc reward {params.cli} 2> {log}"
