@@ -46,7 +46,7 @@ from pplc.metrics import pearson
 from pplc.params import param
 from pplc.plots import subplots
 from pplc.runs import FACT_COLUMNS, read_clean_logs, train_part
-from pplc.stage import Input, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
 @dataclass(frozen=True)
@@ -295,8 +295,8 @@ STAGE = Stage(
     name="screen",
     help="Pearson + MIC screening of channels (source §3.1.1, Fig. 10)",
     inputs={
-        "logs": Input("ingest's clean logs.parquet"),
-        "channels": Input("ingest's channels.csv (roles)"),
+        "logs": CLEAN_LOGS,
+        "channels": CHANNEL_TABLE,
         "cache": Input("folder of cached MIC values (resume)", scratch=True),
     },
     params=Params,

@@ -56,7 +56,7 @@ from pplc.metrics import pearson
 from pplc.params import param
 from pplc.plots import subplots
 from pplc.runs import read_clean_logs
-from pplc.stage import Input, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, SELECTED, Stage, StageResult
 
 
 @dataclass(frozen=True)
@@ -415,9 +415,9 @@ STAGE = Stage(
     name="som",
     help="SOM indicator extraction, contribution degrees (source §4.3.1, Table 3)",
     inputs={
-        "logs": Input("ingest's clean logs.parquet"),
-        "selected": Input("screen's selected.json"),
-        "channels": Input("ingest's channels.csv (roles, units)"),
+        "logs": CLEAN_LOGS,
+        "selected": SELECTED,
+        "channels": CHANNEL_TABLE,
     },
     params=Params,
     run=run,

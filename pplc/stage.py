@@ -68,3 +68,9 @@ class Stage:
     params: type
     run: Callable[..., StageResult]
     threads: bool = False  # whether the stage uses more than one thread when given them
+
+
+#: Inputs many stages share (the clean logs with their data facts, the channel table, the selection).
+CLEAN_LOGS = Input("ingest's clean logs.parquet (with split and run)")
+CHANNEL_TABLE = Input("ingest's channels.csv (roles, units, alarm limits)")
+SELECTED = Input("screen's selected.json")

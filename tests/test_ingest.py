@@ -36,8 +36,12 @@ def test_clean_log_passes_through(tmp_path, logs_df):
     assert list(clean.columns[:4]) == ["timestamp", "segment", "split", "run"]
     assert (clean["segment"] == 0).all()
     n_train = int(len(clean) * 0.8)
-    assert (clean["split"].iloc[:n_train] == "train").all() and (clean["split"].iloc[n_train:] == "test").all()
-    assert clean["run"].tolist() == [0] * n_train + [1] * (len(clean) - n_train)  # a run never crosses the split
+    assert (clean["split"].iloc[:n_train] == "train").all() and (
+        clean["split"].iloc[n_train:] == "test"
+    ).all()
+    assert clean["run"].tolist() == [0] * n_train + [1] * (
+        len(clean) - n_train
+    )  # a run never crosses the split
     np.testing.assert_allclose(clean["cv_pct"], logs_df["cv_pct"])
     table = pd.read_csv(out / "channels.csv")
     roles = dict(zip(table["name"], table["role"].fillna("")))

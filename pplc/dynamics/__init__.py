@@ -59,7 +59,7 @@ so declaring the stage does not load torch.
 
 from __future__ import annotations
 
-import importlib
+from pplc.lazy import exports
 
 _WHERE = {
     "WindowData": "data",
@@ -81,11 +81,7 @@ _WHERE = {
     "resolve_params": "train",
 }
 
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        return getattr(importlib.import_module(f"pplc.dynamics.{_WHERE[name]}"), name)
-    raise AttributeError(f"module 'pplc.dynamics' has no attribute {name!r}")
+__getattr__ = exports("pplc.dynamics", _WHERE)
 
 
 __all__ = sorted(_WHERE)

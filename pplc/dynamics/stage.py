@@ -11,7 +11,7 @@ from pplc.channels import read_channel_table
 from pplc.dynamics.params import Params
 from pplc.io import UserInputError, save_figure, write_csv, write_json
 from pplc.metrics import METRIC_NAMES
-from pplc.stage import Input, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, Input, Stage, StageResult
 
 CURVE_COLUMNS = ("epoch", "train_loss", "val_loss", "val_accuracy")
 
@@ -158,7 +158,7 @@ STAGE = Stage(
     inputs={
         "codes": Input("sdae's codes.parquet"),
         "sdae": Input("sdae's model.pt (to score after decoding)"),
-        "channels": Input("ingest's channels.csv (the action's name)"),
+        "channels": CHANNEL_TABLE,
         "checkpoint": Input("folder for the per-epoch checkpoint (resume)", scratch=True),
     },
     params=Params,

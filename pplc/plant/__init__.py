@@ -14,9 +14,9 @@ Public API (imported lazily, so that reading the parameters or declaring the
 
 from __future__ import annotations
 
-import importlib
-
 from gymnasium.envs.registration import register, registry
+
+from pplc.lazy import exports
 
 ENV_ID = "pplc/CSDPlant-v0"
 if ENV_ID not in registry:
@@ -36,11 +36,7 @@ _WHERE = {
     "write_raw": "simulate",
 }
 
-
-def __getattr__(name: str):
-    if name in _WHERE:
-        return getattr(importlib.import_module(f"pplc.plant.{_WHERE[name]}"), name)
-    raise AttributeError(f"module 'pplc.plant' has no attribute {name!r}")
+__getattr__ = exports("pplc.plant", _WHERE)
 
 
 __all__ = ["ENV_ID", *sorted(_WHERE)]

@@ -20,7 +20,7 @@ from pplc.reward.baseline import operator_baseline
 from pplc.reward.build import build_spec, entry_alarm, read_som_ranks
 from pplc.reward.figures import plot_operator
 from pplc.runs import n_train, read_clean_logs, train_part
-from pplc.stage import Input, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
 @dataclass(frozen=True)
@@ -129,8 +129,8 @@ STAGE = Stage(
     name="reward",
     help="safety-aware reward spec and operator baseline (source §4.3.2)",
     inputs={
-        "logs": Input("ingest's clean logs.parquet"),
-        "channels": Input("ingest's channels.csv (roles, alarm limits)"),
+        "logs": CLEAN_LOGS,
+        "channels": CHANNEL_TABLE,
         "contributions": Input("som's contributions.csv (confirms the safety channels)", optional=True),
     },
     params=Params,

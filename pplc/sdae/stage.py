@@ -29,7 +29,7 @@ from pplc.params import as_dict, param
 from pplc.plots import subplots
 from pplc.runs import FACT_COLUMNS, drop_rows, read_clean_logs
 from pplc.runs import n_train as n_train_rows
-from pplc.stage import Input, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, SELECTED, Stage, StageResult
 
 
 @dataclass(frozen=True)
@@ -277,9 +277,9 @@ STAGE = Stage(
     name="sdae",
     help="stacked denoising autoencoder to 7 codes (source §3.1.2, Table 1)",
     inputs={
-        "logs": Input("ingest's clean logs.parquet"),
-        "selected": Input("screen's selected.json"),
-        "channels": Input("ingest's channels.csv (roles, units)"),
+        "logs": CLEAN_LOGS,
+        "selected": SELECTED,
+        "channels": CHANNEL_TABLE,
     },
     params=Params,
     run=run,
