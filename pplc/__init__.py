@@ -2,7 +2,7 @@
 
 The method follows Wei et al., "PPLC: Data-driven offline learning approach
 for excavating control of cutter suction dredgers". One module per concept;
-see DESIGN.md in the project's shared notes and the README.
+see docs/architecture.md (stages, contracts, layout) and the README.
 """
 
 __version__ = "0.1.0"

@@ -1,6 +1,6 @@
 """The parameter set of the embedded dredger: vessel, soil, operator, sensors.
 
-Every number the plant uses lives here (PLANT.md: "every number a config
+Every number the plant uses lives here (docs/plant.md: "every number a config
 value"). The dataclasses mirror the ``plant:`` section of ``config.yaml``; each
 leaf carries its unit in its name, a description and a sensible range in its
 field metadata, from which :func:`plant_schema` builds the JSON schema
@@ -437,7 +437,7 @@ class PlantParams:
     # derived quantities used in several places
     @property
     def critical_velocity_m_s(self) -> float:
-        """V_c = F_L sqrt(2 g D (s - 1)) (PLANT.md, deposition)."""
+        """V_c = F_L sqrt(2 g D (s - 1)) (docs/plant.md, deposition)."""
         pl, so = self.vessel.pipeline, self.soil
         s = so.solids_density_t_m3 / so.water_density_t_m3
         return pl.critical_velocity_fl * math.sqrt(2.0 * GRAVITY_M_S2 * pl.discharge_diameter_m * (s - 1.0))
