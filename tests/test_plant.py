@@ -1,16 +1,21 @@
-"""Tests of the embedded dredger (pplc.plant): the invariants of PLANT.md and the interfaces.
+"""Tests of the embedded dredger (pplc.plant): the invariants of docs/plant.md and the interfaces.
 
 Simulations are short (minutes to an hour) except one 12 h run for the alarm
-statistics (a few seconds). The first run on a fresh checkout compiles the
-numba kernels (about 10 s, cached afterwards).
+statistics. The first run on a fresh checkout compiles the numba kernels
+(about 10 s, cached afterwards). Speed is measured by benchmarks/bench_plant.py,
+never asserted here.
 """
 
 from __future__ import annotations
 
+import importlib
 import io
 import json
 import math
+import os
 import re
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -30,15 +35,20 @@ from pplc.plant import (
     Plant,
     PlantParams,
     channel_table,
+    drives,
+    hydraulics,
+    jitcache,
+    physics,
+    pumps,
     run_simulation,
     simulate_logs,
     summarize,
+    transport,
     write_raw,
 )
-from pplc.plant import physics as ph
 from pplc.plant.instruments import CHANNEL_INDEX, CHANNELS, SAFETY_CHANNELS
+from pplc.plant.layout import P, Y, pack_params
 from pplc.plant.params import schema_yaml
-from pplc.plant.physics import P, Y
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = ROOT / "workflow" / "schemas" / "plant.schema.yaml"
@@ -202,8 +212,11 @@ def test_mass_balance_with_operator_and_random_setpoints(short_sim):
 
 
 def test_flow_falls_when_concentration_rises():
-    pv = ph.pack_params(PlantParams())
-    v = [ph.equilibrium_velocity_m_s(pv, cv, 14.0, 1.0, 1.0, 0.0) for cv in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25)]
+    pv = pack_params(PlantParams())
+    v = [
+        hydraulics.equilibrium_velocity_m_s(pv, cv, 14.0, 1.0, 1.0, 0.0)
+        for cv in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25)
+    ]
     assert all(b < a for a, b in zip(v, v[1:], strict=False))
     assert 5.0 < v[0] < 6.2 and 4.3 < v[3] < 5.3  # water vs Cv 15 %: normal range 4.5-5.8 m/s
     plant = uniform_plant()
@@ -226,7 +239,7 @@ def test_vacuum_rises_with_density_and_flow(rho, drho, v, dv):
     g = 9.81
 
     def vac(r, vs):
-        return ph.suction_vacuum_kpa(r, 1.025, 8.0, 0.8, 0.011, 25.0, 0.7, vs, g)
+        return pumps.suction_vacuum_kpa(r, 1.025, 8.0, 0.8, 0.011, 25.0, 0.7, vs, g)
 
     assert vac(rho + drho, v) > vac(rho, v)
     assert vac(rho, v + dv) > vac(rho, v)
@@ -235,18 +248,19 @@ def test_vacuum_rises_with_density_and_flow(rho, drho, v, dv):
 @settings(max_examples=60, deadline=None)
 @given(p=st.floats(0.0, 3000.0), dp=st.floats(1.0, 500.0), kv=st.floats(0.4, 11.0))
 def test_current_rises_with_power(p, dp, kv):
-    assert ph.motor_current_a(p + dp, kv, 0.86, 0.95) > ph.motor_current_a(p, kv, 0.86, 0.95)
+    assert drives.motor_current_a(p + dp, kv, 0.86, 0.95) > drives.motor_current_a(p, kv, 0.86, 0.95)
 
 
 @settings(max_examples=40, deadline=None)
 @given(cv=st.floats(0.0, 0.3), dcv=st.floats(0.01, 0.1), v=st.floats(3.0, 7.0))
 def test_line_resistance_and_pump_head(cv, dcv, v):
     g = 9.81
-    term = [ph.durand_solids_term(c, v, 0.65, 2.585, 8.2, 81.0, 6.0, g) for c in (cv, cv + dcv)]
+    term = [hydraulics.durand_solids_term(c, v, 0.65, 2.585, 8.2, 81.0, 6.0, g) for c in (cv, cv + dcv)]
     assert term[1] >= term[0]
-    assert ph.water_gradient(v + 0.1, 0.65, 0.011, g) > ph.water_gradient(v, 0.65, 0.011, g)
-    assert ph.pump_water_head_m(v, 1.0, 90.0, 10.0) > ph.pump_water_head_m(v + 0.1, 1.0, 90.0, 10.0)
-    assert ph.mixture_density_t_m3(cv + dcv, 1.025, 2.65) > ph.mixture_density_t_m3(cv, 1.025, 2.65)
+    assert hydraulics.water_gradient(v + 0.1, 0.65, 0.011, g) > hydraulics.water_gradient(v, 0.65, 0.011, g)
+    assert pumps.pump_water_head_m(v, 1.0, 90.0, 10.0) > pumps.pump_water_head_m(v + 0.1, 1.0, 90.0, 10.0)
+    rho = transport.mixture_density_t_m3
+    assert rho(cv + dcv, 1.025, 2.65) > rho(cv, 1.025, 2.65)
 
 
 def test_currents_rise_with_power_in_the_logs(short_sim):
@@ -469,9 +483,10 @@ def test_operator_drives_the_plant_within_normal_ranges(short_sim):
 def test_twelve_hours_alarm_statistics():
     """12 h with the default operator (seed 0): normal ranges, each alarm occasionally, stops visible."""
     sim = run_simulation(12.0, 0)
-    assert sim.seconds < 30.0
     s = summarize(sim)
     assert s["rows"] == 43_200 and s["n_channels"] > 100
+    assert "seconds_simulate" in s  # reported; how long it may take is for benchmarks/bench_plant.py
+    assert s["mass_balance_rel_error"] < 0.01
     for concern in SAFETY_CONCERNS:
         assert s[f"alarm_episodes_{concern}"] >= 1, concern
     assert 5 <= s["alarm_episodes_total"] <= 60
@@ -484,10 +499,51 @@ def test_twelve_hours_alarm_statistics():
     assert 12.0 < s["cv_p50_pct"] < 20.0
 
 
+# ------------------------------------------------------------- numba cache
+def test_compiled_plant_functions_share_one_cache_stamp():
+    """Every cached function of the compiled plant carries the hash of all its modules (jitcache)."""
+    names = [f"pplc.plant.{m}" for m in jitcache.PLANT_MODULES]
+    for name in names:
+        importlib.import_module(name)
+    funcs = jitcache.compiled_functions(names)
+    assert len(funcs) > 40 and physics.plant_step in funcs
+    for f in funcs:  # numba internals: this fails loudly should a numba version move them
+        assert f._cache._cache_file._source_stamp == jitcache.source_stamp(), f.py_func.__qualname__
+
+
+def test_cache_stamp_recompiles_a_caller_after_an_edit_to_its_callee(tmp_path):
+    """numba alone keeps a caller's cache when only its callee's file changed; the shared stamp does not."""
+    callee = "from numba import njit\n\n\n@njit(cache=True)\ndef f(x):\n    return x + {}\n"
+    (tmp_path / "callee.py").write_text(callee.format(1.0))
+    (tmp_path / "caller.py").write_text(
+        "from numba import njit\n\nfrom callee import f\n"
+        "from pplc.plant.jitcache import stamp_module\n\n\n"
+        "@njit(cache=True)\ndef g(x):\n    return 2.0 * f(x)\n\n\n"
+        "stamp_module('caller', ('callee', 'caller'), __file__.rsplit('/', 1)[0])\n"
+    )
+    env = dict(
+        os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(tmp_path), os.environ.get("PYTHONPATH")]))
+    )
+
+    def g_of_1():
+        code = "import caller; print(caller.g(1.0))"
+        out = subprocess.run(
+            [sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True
+        )
+        assert out.returncode == 0, out.stderr
+        return float(out.stdout)
+
+    assert g_of_1() == 4.0  # compiled and cached
+    (tmp_path / "callee.py").write_text(callee.format(100.0))
+    assert g_of_1() == 202.0  # not the stale 4.0 from the cache
+
+
 # -------------------------------------------------------------- write_raw
 def test_write_raw_outputs(tmp_path):
-    summary = write_raw(tmp_path, 0.05, 1, {"operator": {"target_cv_pct": 16.0}})
-    json.dumps(summary)
+    params = PlantParams.from_config({"operator": {"target_cv_pct": 16.0}})
+    summary, artifacts = write_raw(tmp_path, 0.05, 1, params)
+    assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(json.dumps(summary))
+    assert all(p.is_file() for p in artifacts) and tmp_path / "summary.json" in artifacts
     assert summary["rows"] == 180 and summary["n_channels"] == len(CHANNELS)
     for key in ("alarm_episodes_total", "blockages", "stepping_stops", "anchor_moves", "seconds_total"):
         assert key in summary
@@ -502,5 +558,3 @@ def test_write_raw_outputs(tmp_path):
     assert subs == set(channels["subsystem"])
     leftovers = [p for p in tmp_path.rglob("*") if p.name.startswith(".") or p.suffix == ".tmp"]
     assert not leftovers
-    with pytest.raises(ValueError, match="bogus"):
-        write_raw(tmp_path / "bad", 0.01, 1, {"bogus": 1})

@@ -1,4 +1,4 @@
-"""The plant as a Gymnasium environment (PLANT.md, "The plant as an environment").
+"""The plant as a Gymnasium environment (docs/plant.md, "The plant as an environment").
 
 ``CSDPlantEnv`` steps the same :class:`~pplc.plant.core.Plant` that writes
 the logs. Action: the swing-speed setpoint in m/min, ``Box(0, 25, (1,))``.

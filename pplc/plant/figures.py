@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import matplotlib
+import matplotlib.dates as mdates
+import pandas as pd
+from matplotlib.ticker import MaxNLocator
 
-matplotlib.use("Agg")
-import matplotlib.dates as mdates  # noqa: E402
-import matplotlib.pyplot as plt  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.ticker import MaxNLocator  # noqa: E402
+from pplc.plots import subplots
 
 #: Fig. 9 shows this many hours of the log (or the whole log if shorter).
 FIG9_HOURS = 3.0
@@ -27,7 +25,7 @@ def fig9(logs: pd.DataFrame, path) -> None:
     ts = logs["timestamp"]
     end = ts.iloc[0] + pd.Timedelta(hours=FIG9_HOURS)
     part = logs[ts < end]
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
+    fig, (ax1, ax2) = subplots(2, 1, figsize=(11, 6), sharex=True, constrained_layout=True)
     ax1.plot(part["timestamp"], part["swing_speed_m_min"], lw=0.6, color="tab:blue", label="swing speed")
     ax1.plot(
         part["timestamp"],
@@ -47,7 +45,6 @@ def fig9(logs: pd.DataFrame, path) -> None:
     _time_axis(ax2)
     fig.suptitle("Embedded dredger: operator swing speed and slurry concentration (cf. source Fig. 9)")
     fig.savefig(path, dpi=110, format="png")
-    plt.close(fig)
 
 
 def subsystem_figure(logs: pd.DataFrame, channels: pd.DataFrame, subsystem: str, path) -> None:
@@ -59,7 +56,7 @@ def subsystem_figure(logs: pd.DataFrame, channels: pd.DataFrame, subsystem: str,
     step = max(1, len(logs) // MAX_POINTS)
     part = logs.iloc[::step]
     hours = (part["timestamp"] - logs["timestamp"].iloc[0]).dt.total_seconds().to_numpy() / 3600.0
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         nrow, ncol, figsize=(6.0 * ncol, PANEL_HEIGHT_IN * nrow + MARGIN_IN), sharex=True, squeeze=False
     )
     height = PANEL_HEIGHT_IN * nrow + MARGIN_IN
@@ -85,4 +82,3 @@ def subsystem_figure(logs: pd.DataFrame, channels: pd.DataFrame, subsystem: str,
         axes[-1, c].set_xlabel("hours since log start", fontsize=7)
     fig.suptitle(f"subsystem: {subsystem} (every {step} s; red: alarm limits)", fontsize=9)
     fig.savefig(path, dpi=80, format="png")
-    plt.close(fig)

@@ -402,7 +402,7 @@ DERIVED_CODES = ("cv", "cw", "prod", "insitu", "total")
 
 
 def alarm_limits(params: PlantParams) -> dict[str, tuple[float, float]]:
-    """(alarm_low, alarm_high) per safety concern, NaN where none (PLANT.md "Safety limits")."""
+    """(alarm_low, alarm_high) per safety concern, NaN where none (docs/plant.md "Safety limits")."""
     al = params.vessel.alarms
     nan = float("nan")
     return {

@@ -1,4 +1,4 @@
-"""The human operator at the swing lever (PLANT.md "The operator at the controls").
+"""The human operator at the swing lever (docs/plant.md "The operator at the controls").
 
 A rule-following person, not an optimiser. The personality (aggressiveness,
 attention) is drawn from the seed around the configured means. The operator

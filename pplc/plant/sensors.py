@@ -1,7 +1,7 @@
 """The monitoring system: from physics outputs to the raw channel vector.
 
 One compiled kernel, :func:`measure`, called once per second by the plant
-(logs and environment alike). Per channel, in this order (PLANT.md "The logs",
+(logs and environment alike). Per channel, in this order (docs/plant.md "The logs",
 imperfections):
 
 1. clean value ``Σ gain · source + offset`` (physics output or exogenous column);
@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from pplc.plant.instruments import KIND_ANALOG, SRC_X, SRC_Y
+from pplc.plant.jitcache import stamp_module
 from pplc.plant.physics import X
 
 #: Slots of the instrument state vector.
@@ -85,3 +86,6 @@ def measure(
         if faults and drop[k]:
             v = np.nan
         raw[k] = v
+
+
+stamp_module(__name__)  # one cache stamp for all plant modules (see pplc.plant.jitcache)
