@@ -118,8 +118,8 @@ def stage_params(stage: Stage, args):
     rule_only = [f.name for f in P.fields(stage.params) if not f.metadata.get("job", True)]
     for name in rule_only:
         if name in values:
-            raise UserInputError(f"'{stage.name}.{name}' is set by the workflow rule, not a job parameter")
-    return P.parse(stage.params, values, stage.name)
+            raise UserInputError(f"'{stage.section}.{name}' is set by the workflow rule, not a job parameter")
+    return P.parse(stage.params, values, stage.section)
 
 
 def stage_inputs(stage: Stage, args) -> dict[str, Path | list[Path]]:

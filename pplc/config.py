@@ -116,11 +116,11 @@ def _sections() -> dict[str, type]:
     for stage in stages.all_stages():
         hints = P._hints(stage.params)
         for f in P.fields(stage.params):
-            path = P.config_path(f, stage.name)
+            path = P.config_path(f, stage.section)
             if path is None:
                 continue
-            if path.split(".")[0] == stage.name:
-                out.setdefault(stage.name, stage.params)
+            if path.split(".")[0] == stage.section:
+                out.setdefault(stage.section, stage.params)
             elif "." not in path and dataclasses.is_dataclass(hints[f.name]):
                 out[path] = hints[f.name]
     return out
@@ -223,10 +223,11 @@ def job_params(config: dict, stage_name: str, **wildcards) -> dict:
     """
     from pplc import stages
 
-    cls = stages.get(stage_name).params
+    stage = stages.get(stage_name)
+    cls = stage.params
     out = {}
     for f in P.job_fields(cls):
-        path = P.config_path(f, stage_name)
+        path = P.config_path(f, stage.section)
         if path is None:
             if f.name in wildcards:
                 out[f.name] = wildcards[f.name]

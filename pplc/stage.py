@@ -68,6 +68,12 @@ class Stage:
     params: type
     run: Callable[..., StageResult]
     threads: bool = False  # whether the stage uses more than one thread when given them
+    config_section: str | None = None  # its section of config.yaml, if not its name (``agent``: ``agents``)
+
+    @property
+    def section(self) -> str:
+        """The config section holding this stage's keys (and the prefix of their messages)."""
+        return self.config_section or self.name
 
 
 #: Inputs many stages share (the clean logs with their data facts, the channel table, the selection).

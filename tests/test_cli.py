@@ -25,7 +25,7 @@ def _first_leaf(stage):
     hints = P._hints(stage.params)
     for f in P.job_fields(stage.params):
         tp = hints[f.name]
-        if dataclasses.is_dataclass(tp) or P.config_path(f, stage.name) != f"{stage.name}.{f.name}":
+        if dataclasses.is_dataclass(tp) or P.config_path(f, stage.section) != f"{stage.section}.{f.name}":
             continue
         inner, _ = P._optional(tp)
         wrong = 3 if inner is str or typing.get_origin(inner) is typing.Literal else "not-a-value"
@@ -56,14 +56,15 @@ def test_unknown_and_ill_typed_parameters_are_one_line(name, tmp_path):
     res = run_pplc(name, *positional, tmp_path / "out", "--params", '{"bogus": 1}')
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and f"unknown parameter '{name}.bogus'" in lines[0], res.stderr
+    section = stage.section
+    assert len(lines) == 1 and f"unknown parameter '{section}.bogus'" in lines[0], res.stderr
     field, wrong = _first_leaf(stage)
     if field is None:
         return  # dynamics-compare has no parameters
     res = run_pplc(name, *positional, tmp_path / "out", "--" + field.replace("_", "-"), str(wrong))
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and f"'{name}.{field}'" in lines[0] and "Traceback" not in res.stderr
+    assert len(lines) == 1 and f"'{section}.{field}'" in lines[0] and "Traceback" not in res.stderr
     assert not (tmp_path / "out").exists()
 
 
@@ -78,8 +79,9 @@ def _snakemake_config_error(tmp_path, section: dict) -> subprocess.CompletedProc
 @pytest.mark.parametrize("name", [n for n in STAGE_NAMES if _first_leaf(stages.get(n))[0]])
 def test_snakemake_rejects_unknown_and_ill_typed_keys_of_every_section(name, tmp_path):
     field, wrong = _first_leaf(stages.get(name))
-    cases = [({name: {"bogus": 1}}, f"unknown config key '{name}.bogus'")]
-    cases.append(({name: {field: wrong}}, f"invalid config key '{name}.{field}'"))
+    section = stages.get(name).section
+    cases = [({section: {"bogus": 1}}, f"unknown config key '{section}.bogus'")]
+    cases.append(({section: {field: wrong}}, f"invalid config key '{section}.{field}'"))
     if name == "simulate":
         cases.append(({"plant": {"vessel": {"pipeline": {"bogus": 1}}}}, "'plant.vessel.pipeline.bogus'"))
     with ThreadPoolExecutor(2) as pool:

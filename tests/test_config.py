@@ -75,7 +75,7 @@ def test_every_section_default_is_its_params_default():
     config = validate_config({})
     for stage in stages.all_stages():
         for f in P.fields(stage.params):
-            path = P.config_path(f, stage.name)
+            path = P.config_path(f, stage.section)
             if path is None or path.startswith("data."):
                 continue
             node = config
