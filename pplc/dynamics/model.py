@@ -1,4 +1,12 @@
-"""``DynamicsModel``: the trained ensemble as the learned environment and the agents use it."""
+"""``DynamicsModel``: the trained ensemble as the learned environment and the agents use it.
+
+The K members are saved and loaded one by one (``model.pt`` holds their state
+dicts), but they run as one network, :class:`GroupedEnsemble`: the members'
+weights stacked along a leading member axis, so a forward pass is one batched
+matrix product per layer for all K members (``torch.baddbmm``) instead of K
+passes of ~30 small torch operations each. The learned environment steps it
+once per time step, so this is where its speed comes from.
+"""
 
 from __future__ import annotations
 
@@ -8,14 +16,170 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F
+from torch import nn
 
-from pplc.dynamics.network import CNNDynamics, make_net
+from pplc.dynamics.network import CNNDynamics, ConvBlock, SoftPool2d, make_net, pooled_size
 from pplc.io import atomic_path
 
 FORMAT = "pplc.dynamics"
 FORMAT_VERSION = 1
 
 
+# --------------------------------------------------------------------------- #
+# the K members as one network
+# --------------------------------------------------------------------------- #
+def _square(v) -> int:
+    """One side of a square kernel, stride or padding (``nn.Conv2d`` keeps tuples, pooling ints)."""
+    return int(v if isinstance(v, int) else v[0])
+
+
+class _Conv:
+    """K ``ConvBlock``s (source Fig. 6) as one im2col matrix product on (K, B, H, W, C) features.
+
+    im2col: the zero-padded input's k × k neighbourhoods become rows of
+    ``k·k·C_in`` entries (tap-major, channel-minor, the order of the stacked
+    weights), so each member's convolution is one ``(B·H'·W', k·k·C_in) @
+    (k·k·C_in, C_out)`` product and all K are one ``baddbmm``. The first layer's
+    input (the window itself) is shared by the members: it enters with a member
+    axis of 1 and is expanded, not copied.
+    """
+
+    def __init__(self, blocks: Sequence[ConvBlock], h: int, w: int):
+        conv = blocks[0].conv
+        if _square(conv.stride) != 1 or _square(conv.dilation) != 1 or conv.groups != 1:
+            raise ValueError(f"the grouped ensemble runs stride-1 dense convolutions only, not {conv}")
+        self.k, self.pad = _square(conv.kernel_size), _square(conv.padding)
+        self.c_in, self.c_out = conv.in_channels, conv.out_channels
+        self.h, self.w = h + 2 * self.pad - self.k + 1, w + 2 * self.pad - self.k + 1
+        # (C_out, C_in, kh, kw) -> (kh·kw·C_in, C_out), the im2col row order
+        rows = [b.conv.weight.permute(2, 3, 1, 0).reshape(-1, self.c_out) for b in blocks]
+        self.weight = torch.stack(rows).contiguous()
+        self.bias = torch.stack([b.conv.bias for b in blocks]).unsqueeze(1)
+        self.residual = blocks[0].residual
+        self.bypass = None  # identity, or the 1 × 1 projection as (K, C_in, C_out)
+        if self.residual and blocks[0].bypass is not None:
+            self.bypass = torch.stack([b.bypass.weight.reshape(self.c_out, self.c_in).t() for b in blocks])
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        g, n = x.shape[:2]
+        K, k, p = self.weight.shape[0], self.k, self.pad
+        col = F.pad(x, (0, 0, p, p, p, p)).unfold(2, k, 1).unfold(3, k, 1)  # (g, n, H', W', C, k, k)
+        col = col.permute(0, 1, 2, 3, 5, 6, 4).reshape(g, n * self.h * self.w, k * k * self.c_in)
+        y = torch.baddbmm(self.bias, col.expand(K, -1, -1), self.weight).tanh_()
+        y = y.view(K, n, self.h, self.w, self.c_out)
+        if not self.residual:
+            return y
+        if self.bypass is None:
+            return y.add_(x)
+        if self.c_in == 1:  # a 1 × 1 projection of one channel is a per-channel scale
+            return y.addcmul_(x, self.bypass.view(K, 1, 1, 1, self.c_out))
+        return y.add_(torch.matmul(x.reshape(g, -1, self.c_in), self.bypass).view_as(y))
+
+
+class _Pool:
+    """Ceil-mode square pooling on (K, B, H, W, C): soft (eq. 9, ``improved``) or max (``conventional``).
+
+    Soft pooling ``Σ a e^a / Σ e^a`` per region is two region sums, taken as one
+    batched product with the 0/1 region matrix (H'W', HW), which handles the
+    regions cut short by the edge for free. Max pooling pads the input to the
+    ceil-mode extent with −inf and takes k − 1 strided maxima per axis. Both
+    avoid torch's pooling and multi-axis reductions, which are far slower at
+    these sizes. The exponent is shifted by each feature map's maximum, as in
+    ``SoftPool2d``.
+    """
+
+    def __init__(self, pool: nn.Module, h: int, w: int):
+        self.soft = isinstance(pool, SoftPool2d)
+        if not self.soft and not (
+            isinstance(pool, nn.MaxPool2d) and pool.ceil_mode and _square(pool.padding) == 0
+        ):
+            raise ValueError(f"the grouped ensemble pools softly or by ceil-mode max only, not {pool}")
+        self.k, self.s = _square(pool.kernel_size), _square(pool.stride)
+        self.h_in, self.w_in = h, w
+        self.h, self.w = pooled_size(h, self.k, self.s), pooled_size(w, self.k, self.s)
+        self.regions = torch.zeros(self.h * self.w, h * w)
+        for i in range(self.h):
+            for j in range(self.w):
+                r = torch.arange(i * self.s, min(i * self.s + self.k, h))
+                c = torch.arange(j * self.s, min(j * self.s + self.k, w))
+                self.regions[i * self.w + j, (r[:, None] * w + c[None, :]).ravel()] = 1.0
+
+    def _max(self, x: torch.Tensor) -> torch.Tensor:
+        k, s = self.k, self.s
+        pad_h = max(0, (self.h - 1) * s + k - self.h_in)
+        pad_w = max(0, (self.w - 1) * s + k - self.w_in)
+        t = F.pad(x, (0, 0, 0, pad_w, 0, pad_h), value=float("-inf"))
+        rows = t[:, :, 0 : (self.h - 1) * s + 1 : s]
+        for i in range(1, k):
+            rows = torch.maximum(rows, t[:, :, i : i + (self.h - 1) * s + 1 : s])
+        out = rows[:, :, :, 0 : (self.w - 1) * s + 1 : s]
+        for j in range(1, k):
+            out = torch.maximum(out, rows[:, :, :, j : j + (self.w - 1) * s + 1 : s])
+        return out
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        if not self.soft:
+            return self._max(x)
+        g, n, h, w, c = x.shape
+        both = x.new_empty(2, g, n, h, w, c)  # [0] = a e^a, [1] = e^a, one buffer for one product
+        torch.sub(x, x.amax(dim=(2, 3), keepdim=True), out=both[1]).exp_()
+        torch.mul(x, both[1], out=both[0])
+        sums = torch.bmm(self.regions.expand(2 * g * n, -1, -1), both.view(2 * g * n, h * w, c))
+        sums = sums.view(2, g, n, self.h, self.w, c)
+        return sums[0] / sums[1]
+
+
+class GroupedEnsemble:
+    """K ``CNNDynamics`` members (equal hyper-parameters) as one network; equal to them within rounding.
+
+    ``GroupedEnsemble(nets)(x, a)`` with the normalised window ``x`` (B, W, D)
+    and action ``a`` (B,) returns every member's normalised Δ, (K, B, D), as
+    ``torch.stack([net(x, a) for net in nets])`` does. Features run in a
+    (K, B, H, W, C) layout (channels last, one slab per member); the head is
+    two ``baddbmm``, the first with its weight's rows reordered from the
+    members' (C, H, W) flattening to this (H, W, C) one. Built once from the
+    members' weights (a snapshot: rebuild it after changing them); inference
+    only, no gradients.
+    """
+
+    def __init__(self, nets: Sequence[CNNDynamics], window: int, code_dim: int):
+        nets = list(nets)
+        self.ensemble_size = len(nets)
+        h, w = int(window), int(code_dim)
+        self.layers: list = []
+        with torch.no_grad():
+            for mods in zip(*(net.features for net in nets)):
+                layer = _Conv(mods, h, w) if isinstance(mods[0], ConvBlock) else _Pool(mods[0], h, w)
+                self.layers.append(layer)
+                h, w = layer.h, layer.w
+            first, last = [net.head[0] for net in nets], [net.head[2] for net in nets]
+            nf = nets[0].n_features
+            c = nf // (h * w)
+            feat = [
+                lin.weight[:, :nf].reshape(-1, c, h * w).permute(2, 1, 0).reshape(nf, -1) for lin in first
+            ]
+            # (K, features, hidden), (K, 1, hidden) for the action input, (K, 1, hidden) bias
+            self.head_weight = torch.stack(feat).contiguous()
+            self.head_action = torch.stack([lin.weight[:, nf] for lin in first]).unsqueeze(1)
+            self.head_bias = torch.stack([lin.bias for lin in first]).unsqueeze(1)
+            # (K, hidden, D), (K, 1, D)
+            self.out_weight = torch.stack([lin.weight.t() for lin in last]).contiguous()
+            self.out_bias = torch.stack([lin.bias for lin in last]).unsqueeze(1)
+
+    def __call__(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        n = x.shape[0]
+        f = x.reshape(1, n, x.shape[1], x.shape[2], 1)  # one shared input channel
+        for layer in self.layers:
+            f = layer(f)
+        f = f.reshape(self.ensemble_size, n, -1)
+        z = torch.baddbmm(self.head_bias, f, self.head_weight).addcmul_(a.view(1, n, 1), self.head_action)
+        return torch.baddbmm(self.out_bias, z.tanh_(), self.out_weight)
+
+
+# --------------------------------------------------------------------------- #
+# the model
+# --------------------------------------------------------------------------- #
 class DynamicsModel:
     """An ensemble of K CNN state-transition models with their normalisation.
 
@@ -30,6 +194,9 @@ class DynamicsModel:
     trained on nothing outside it and does not clip), ``arch``, ``ensemble_size``.
     Not thread-safe to share across torch thread settings; inference runs under
     ``torch.inference_mode`` with whatever threads the caller has set.
+
+    ``nets`` are the members one by one (they are what ``save`` writes);
+    inference runs them as one :class:`GroupedEnsemble` built here from them.
     """
 
     def __init__(self, nets: Sequence[CNNDynamics], stats: dict, meta: dict):
@@ -49,6 +216,7 @@ class DynamicsModel:
             self.meta.get("residual_std", np.zeros(self.code_dim)), dtype=np.float64
         )
         self._t = {k: torch.as_tensor(v, dtype=torch.float32) for k, v in self.stats.items()}
+        self.grouped = GroupedEnsemble(self.nets, self.window, self.code_dim)
 
     @property
     def ensemble_size(self) -> int:
@@ -62,7 +230,17 @@ class DynamicsModel:
 
     # ---- inference -------------------------------------------------------------
     def members_torch(self, history: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        """(K, B, D) next codes from float32 tensors (history (B, W, D), action (B,)); no checks."""
+        """(K, B, D) next codes from float32 tensors (history (B, W, D), action (B,)); no checks.
+
+        One forward of the :class:`GroupedEnsemble`; call it under ``torch.inference_mode``.
+        """
+        t = self._t
+        x = (history - t["code_mean"]) / t["code_std"]
+        a = (action - t["action_mean"]) / t["action_std"]
+        return torch.addcmul(t["delta_mean"], self.grouped(x, a), t["delta_std"]).add_(history[:, -1, :])
+
+    def members_torch_sequential(self, history: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """``members_torch`` computed member by member with the ``nets`` (the reference; slower)."""
         t = self._t
         x = (history - t["code_mean"]) / t["code_std"]
         a = (action - t["action_mean"]) / t["action_std"]

@@ -1,0 +1,162 @@
+"""N episodes in the learned world, stepped together: the one step both environments run.
+
+:class:`~pplc.envs.learned.LearnedDredgerEnv` is a batch of one,
+:class:`~pplc.envs.vector.LearnedDredgerVectorEnv` a batch of N; both step
+through :meth:`EpisodeBatch.step`, so they agree by construction. Randomness
+comes only from the generators the caller passes, one per episode and drawn
+in a fixed order (start row at a reset; ensemble member, then transition
+noise, at a step), so an episode's trajectory depends on its own generator
+alone, never on its neighbours in the batch.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from pplc.envs.action import ActionMap
+from pplc.envs.world import LearnedWorld
+
+#: Keys of a step's info (each an array over the batch; ``violations`` and ``safety_channels`` (N, 5)).
+STEP_INFO = (
+    "tendency",
+    "safety",
+    "uncertainty_penalty",
+    "violations",
+    "concentration",
+    "setpoint_m_min",
+    "ensemble_std",
+    "safety_channels",
+)
+#: Keys of a reset's info: the state the episode starts from.
+RESET_INFO = ("start_row", "setpoint_m_min", "concentration", "safety_channels")
+
+
+@dataclass(frozen=True)
+class EpisodeOptions:
+    """How an episode runs (source Table 4 and §5.3; the last two are beyond the source, off by default).
+
+    - ``horizon``: steps per episode (truncated after; Table 4: 500).
+    - ``transition_noise``: the random transition noise of §5.3, Gaussian with
+      the model's per-code ``residual_std`` times this factor (0: deterministic).
+    - ``sample_member``: the next code from one ensemble member drawn per step
+      (as MBPO/MOPO do) instead of the ensemble mean.
+    - ``uncertainty_penalty``: λ of MOPO, reward minus λ × the ensemble spread.
+    - ``halt_on_uncertainty``: terminate (MOReL) once the spread exceeds the
+      largest spread of the held-out one-step predictions
+      (:attr:`LearnedWorld.max_heldout_spread`).
+    """
+
+    horizon: int = 500
+    transition_noise: float = 1.0
+    sample_member: bool = False
+    uncertainty_penalty: float = 0.0
+    halt_on_uncertainty: bool = False
+
+    def __post_init__(self):
+        if int(self.horizon) != self.horizon or self.horizon < 1:
+            raise ValueError(f"horizon must be a positive integer, got {self.horizon!r}")
+        if not self.transition_noise >= 0:
+            raise ValueError(f"transition_noise must be >= 0, got {self.transition_noise!r}")
+        if not self.uncertainty_penalty >= 0:
+            raise ValueError(f"uncertainty_penalty must be >= 0, got {self.uncertainty_penalty!r}")
+
+
+class EpisodeBatch:
+    """N episodes' state (raw code windows, setpoints, decoded channels, step counts) and their step.
+
+    ``reset(envs, rngs)`` starts new episodes for the indices ``envs``;
+    ``step(actions, rngs)`` advances all N one second. ``rngs`` holds one
+    ``numpy.random.Generator`` per episode of the batch.
+    """
+
+    def __init__(self, world: LearnedWorld, n: int, options: EpisodeOptions, action_map: ActionMap):
+        self.world, self.n, self.options, self.action_map = world, int(n), options, action_map
+        model = world.model
+        if options.sample_member and model.ensemble_size < 2:
+            raise ValueError("sample_member needs an ensemble (K > 1)")
+        # MOReL's threshold, from the held-out codes; computed here once so a step never waits for it
+        self.halt_spread = world.max_heldout_spread if options.halt_on_uncertainty else np.inf
+        self.noise_std = options.transition_noise * world.residual_std
+        self.history = torch.zeros(self.n, world.window, world.code_dim)
+        self.setpoint = np.zeros(self.n)
+        self.decoded = np.zeros((self.n, len(world.spec.channels) + 1))  # safety channels, target
+        self.start_row = np.zeros(self.n, dtype=np.int64)
+        self.t = np.zeros(self.n, dtype=np.int64)
+
+    def observe(self) -> np.ndarray:
+        return self.world.observe(self.history)
+
+    def reset(self, envs: Sequence[int], rngs: Sequence[np.random.Generator], rows=None) -> None:
+        """New episodes for ``envs``: each a start row drawn from its own generator (or given ``rows``)."""
+        envs = np.asarray(envs, dtype=np.int64)
+        starts = self.world.starts
+        if rows is None:
+            rows = np.array([starts[rngs[i].integers(len(starts))] for i in envs], dtype=np.int64)
+        rows = np.asarray(rows, dtype=np.int64).reshape(len(envs))
+        window = self.world.windows(rows)
+        with torch.inference_mode():
+            self.history[envs] = window
+            self.decoded[envs] = self.world.decoder(window[:, -1])
+        self.setpoint[envs] = self.world.setpoints[rows]  # the operator's setpoint at the window's last row
+        self.start_row[envs] = rows
+        self.t[envs] = 0
+
+    def reset_info(self, envs) -> dict[str, np.ndarray]:
+        envs = np.asarray(envs, dtype=np.int64)
+        return {
+            "start_row": self.start_row[envs].copy(),
+            "setpoint_m_min": self.setpoint[envs].copy(),
+            "concentration": self.decoded[envs, -1].copy(),
+            "safety_channels": self.decoded[envs, :-1].copy(),
+        }
+
+    def step(self, actions, rngs: Sequence[np.random.Generator]):
+        """One second for every episode: (obs, reward, terminated, truncated, info), arrays over the batch.
+
+        The setpoint follows the action through the :class:`ActionMap`; the
+        next code is the ensemble's mean (or one drawn member) plus the
+        transition noise; the reward is eq. 15 on the decoded safety channels
+        of the last and the next code.
+        """
+        world, opt, n = self.world, self.options, self.n
+        actions = np.asarray(actions, dtype=np.float64).reshape(n)
+        if not np.isfinite(actions).all():
+            raise ValueError(f"actions must be finite, got {actions}")
+        setpoint = self.action_map.to_setpoint(actions, self.setpoint)
+        with torch.inference_mode():
+            members = world.model.members_torch(self.history, torch.from_numpy(setpoint.astype(np.float32)))
+            k = members.shape[0]
+            if k > 1:
+                std, nxt = torch.std_mean(members, dim=0)  # ddof 1, as DynamicsModel.predict
+                spread = std.mean(1).double().numpy()
+            else:
+                nxt, spread = members[0], np.zeros(n)
+            if opt.sample_member:
+                pick = torch.as_tensor([rng.integers(k) for rng in rngs])
+                nxt = members[pick, torch.arange(n)]
+            if opt.transition_noise > 0:
+                eps = np.stack([rng.standard_normal(world.code_dim) for rng in rngs])
+                nxt = nxt + torch.from_numpy((eps * self.noise_std).astype(np.float32))
+            self.history = torch.cat([self.history[:, 1:], nxt[:, None]], dim=1)
+            decoded = world.decoder(nxt)
+        parts = world.spec.evaluate(self.decoded[:, :-1], decoded[:, :-1])  # eq. 14-19
+        penalty = opt.uncertainty_penalty * spread
+        self.decoded, self.setpoint = decoded, setpoint
+        self.t += 1
+        info = {
+            "tendency": parts["tendency"],
+            "safety": parts["safety"],
+            "uncertainty_penalty": penalty,
+            "violations": parts["violations"],
+            "concentration": decoded[:, -1].copy(),
+            "setpoint_m_min": setpoint.copy(),
+            "ensemble_std": spread,
+            "safety_channels": decoded[:, :-1].copy(),
+        }
+        terminated = spread > self.halt_spread
+        truncated = self.t >= opt.horizon
+        return self.observe(), parts["reward"] - penalty, terminated, truncated, info

@@ -1,0 +1,175 @@
+"""What every learned-dredger environment of a batch shares, loaded once from a results root.
+
+The learned world of source §4.4: the SDAE codes of the logs (where episodes
+start), the CNN ensemble that moves them (§3.2, §4.2), the SDAE decoder that
+turns them back into physical channels (§3.1.2, eq. 7) and the reward spec
+that judges those (§4.3.2, eq. 14-19). It reads only files under
+``results/``; it never sees the plant.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from pplc.channels import read_channel_table
+from pplc.dynamics.data import stack_windows
+from pplc.dynamics.model import DynamicsModel
+from pplc.envs.action import ActionMap, dredging_rate_limit
+from pplc.reward.spec import RewardSpec
+from pplc.runs import check_facts, window_ends
+from pplc.sdae.estimator import SDAE
+
+#: The files a learned world reads, relative to the results root, and the stage that writes each.
+FILES = {
+    "codes": ("sdae/codes.parquet", "sdae"),
+    "sdae": ("sdae/model.pt", "sdae"),
+    "reward": ("reward/spec.json", "reward"),
+    "channels": ("clean/channels.csv", "ingest"),
+}
+
+
+def results_file(root, key: str, arch: str = "improved") -> Path:
+    """The path of one input under ``root``; a missing file names the stage that writes it."""
+    rel, stage = FILES[key] if key != "dynamics" else (f"dynamics/{arch}/model.pt", f"dynamics {arch}")
+    path = Path(root) / rel
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: not found; the learned env needs the '{stage}' stage's output")
+    return path
+
+
+class SafetyDecoder:
+    """The SDAE decoder (eq. 7) cut down to the output rows of the named channels, in physical units.
+
+    The decoder's last layer is linear, so the rows of the channels the
+    reward needs (the five safety channels and the target) are exactly what
+    decoding every channel and picking these would give, at a fraction of
+    the work. ``decoder(codes (N, code_dim) float32 tensor) → (N, len(channels))``
+    float64, as ``SDAE.decode`` computes it (float32 network, float64 scaling).
+    """
+
+    def __init__(self, sdae: SDAE, channels):
+        missing = [c for c in channels if c not in sdae.channels_]
+        if missing:
+            raise ValueError(f"the SDAE does not reconstruct {missing}; its channels: {sdae.channels_}")
+        idx = [sdae.channels_.index(c) for c in channels]
+        self.channels = list(channels)
+        with torch.no_grad():
+            layers = list(sdae.model_.decoder)
+            self.hidden = [(lin.bias.clone(), lin.weight.t().contiguous()) for lin in layers[:-1]]
+            self.out_bias = layers[-1].bias[idx].clone()
+            self.out_weight = layers[-1].weight[idx].t().contiguous()
+        self.scale = np.asarray(sdae.scale_, dtype=np.float64)[idx]
+        self.mean = np.asarray(sdae.mean_, dtype=np.float64)[idx]
+
+    def __call__(self, codes: torch.Tensor) -> np.ndarray:
+        h = codes
+        for bias, weight in self.hidden:  # tanh hidden layers, the linear output layer last
+            h = torch.addmm(bias, h, weight).tanh_()
+        return torch.addmm(self.out_bias, h, self.out_weight).double().numpy() * self.scale + self.mean
+
+
+class LearnedWorld:
+    """The loaded learned world: ensemble, decoder, reward spec and the codes episodes start from.
+
+    ``starts`` are the rows ``t`` of the codes' training split that end a
+    window of ``model.window`` rows inside one run (:func:`pplc.runs.window_ends`)
+    with the operator dredging at ``t`` (setpoint > 0). One world serves any
+    number of environments (:class:`~pplc.envs.learned.LearnedDredgerEnv`,
+    :class:`~pplc.envs.vector.LearnedDredgerVectorEnv`); it holds no episode state.
+    """
+
+    def __init__(self, model: DynamicsModel, sdae: SDAE, spec: RewardSpec, codes: pd.DataFrame, target: str):
+        check_facts(codes, "codes frame")
+        missing = [c for c in (*model.code_columns, model.action) if c not in codes.columns]
+        if missing:
+            raise ValueError(f"the codes frame lacks the dynamics model's columns {missing}")
+        self.model, self.spec, self.target = model, spec, str(target)
+        self.frame = codes.reset_index(drop=True)
+        self.codes = self.frame[model.code_columns].to_numpy(dtype=np.float32)
+        self.setpoints = self.frame[model.action].to_numpy(dtype=np.float64)
+        ends = window_ends(self.frame, model.window, 0)["train"]
+        self.starts = ends[self.setpoints[ends] > 0]
+        if len(self.starts) == 0:
+            raise ValueError(f"no training window of {model.window} rows in one run ends while dredging")
+        # the reward's five channels, then the target: one decode per step gives both
+        self.decoder = SafetyDecoder(sdae, [*spec.channels, self.target])
+        self.code_mean = torch.as_tensor(model.stats["code_mean"], dtype=torch.float32)
+        self.code_std = torch.as_tensor(model.stats["code_std"], dtype=torch.float32)
+        self.residual_std = np.asarray(model.residual_std, dtype=np.float64)
+
+    @classmethod
+    def from_results(cls, results, arch: str = "improved") -> LearnedWorld:
+        """Load ``sdae/codes.parquet``, ``sdae/model.pt``, ``dynamics/<arch>/model.pt``,
+        ``reward/spec.json`` and ``clean/channels.csv`` (for the target channel) under ``results``."""
+        model = DynamicsModel.load(results_file(results, "dynamics", arch))
+        sdae = SDAE.load(results_file(results, "sdae"))
+        spec = RewardSpec.load(results_file(results, "reward"))
+        target = read_channel_table(results_file(results, "channels")).target
+        codes = pd.read_parquet(results_file(results, "codes"))
+        check_facts(codes, results_file(results, "codes"))
+        return cls(model, sdae, spec, codes, target)
+
+    @property
+    def window(self) -> int:
+        return self.model.window
+
+    @property
+    def code_dim(self) -> int:
+        return self.model.code_dim
+
+    def action_map(self, rate_limit_m_min_per_s: float | None = None, rate_limit_percentile: float = 99.0):
+        """The :class:`ActionMap` onto the dynamics model's training range of the setpoint.
+
+        The rate limit is ``rate_limit_m_min_per_s`` if given, else the
+        ``rate_limit_percentile`` of the operator's changes while dredging
+        (:func:`dredging_rate_limit`); where the logs give none (no change at
+        all), the setpoint is left free (the limit is the whole range per second).
+        """
+        low, high = self.model.action_low, self.model.action_high
+        rate = rate_limit_m_min_per_s
+        if rate is None:
+            rate = dredging_rate_limit(self.frame, self.model.action, rate_limit_percentile)
+            if not (math.isfinite(rate) and rate > 0):
+                warnings.warn(
+                    "the training logs show no setpoint change while dredging: no rate limit",
+                    stacklevel=2,
+                )
+                rate = high - low
+        return ActionMap(low, high, float(rate))
+
+    def observe(self, history: torch.Tensor) -> np.ndarray:
+        """Observations (N, window·code_dim) float32: raw code windows standardised as the model's input."""
+        with torch.inference_mode():
+            return ((history - self.code_mean) / self.code_std).reshape(history.shape[0], -1).numpy()
+
+    def windows(self, rows) -> torch.Tensor:
+        """Raw code windows (N, window, code_dim) float32 ending at ``rows``."""
+        return torch.from_numpy(stack_windows(self.codes, np.asarray(rows), self.window))
+
+    @cached_property
+    def max_heldout_spread(self) -> float:
+        """The largest ensemble spread (mean over codes of the members' std) on held-out one-step predictions.
+
+        Over every window of the codes' test split (MOReL's threshold of the
+        unknown, used by ``halt_on_uncertainty``); computed once, on first use.
+        """
+        if self.model.ensemble_size < 2:
+            raise ValueError("halting on uncertainty needs an ensemble (K > 1)")
+        rows = window_ends(self.frame, self.window, 1)["test"]
+        if len(rows) == 0:
+            raise ValueError("the codes' test split holds no window to measure the held-out spread on")
+        spread = 0.0
+        with torch.inference_mode():
+            for i in range(0, len(rows), 4096):
+                chunk = rows[i : i + 4096]
+                a = torch.from_numpy(self.setpoints[chunk].astype(np.float32))
+                members = self.model.members_torch(self.windows(chunk), a)
+                spread = max(spread, float(members.std(0).mean(1).max()))
+        return spread
