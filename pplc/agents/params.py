@@ -1,0 +1,115 @@
+"""Parameters of the agents (no torch here: the config schema is built from them).
+
+:class:`AgentParams` holds the keys both algorithms share (Table 4 and the usual
+TD3 / PER / SD3 settings). What makes TD3 (Alg. 1) and DDPG (eq. 20-22) differ
+is five switches, :func:`algorithm_defaults`; a switch left ``None`` in
+``AgentParams`` takes its algorithm's value (set one to run an ablation, e.g.
+TD3 without PER).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from pplc import params as P
+from pplc.io import UserInputError
+from pplc.params import param
+
+ALGOS = ("td3", "ddpg")
+SWITCHES = ("per", "softmax", "twin", "delay", "smoothing")
+
+_ALGORITHM_DEFAULTS = {
+    # Alg. 1: prioritised replay (eq. 23), softmax target (eq. 24), twin critics, delayed actor, smoothing
+    "td3": {"per": True, "softmax": True, "twin": True, "delay": 5, "smoothing": True},
+    # eq. 20-22: uniform replay, one critic, actor every step, y = r + γ(1-d) Q'(s', μ'(s'))
+    "ddpg": {"per": False, "softmax": False, "twin": False, "delay": 1, "smoothing": False},
+}
+
+
+@dataclass(frozen=True)
+class AgentParams:
+    """TD3 (Alg. 1) or DDPG (eq. 20-22) against the learned dredger (source §4.4, Table 4)."""
+
+    episodes: int = param(1000, "Training episodes per seed (Table 4).", minimum=1)
+    episode_steps: int = param(
+        500, "Steps per episode (Table 4); every episode starts from a seeded reset.", minimum=1
+    )
+    batch_size: int = param(32, "Mini-batch of transitions per update (Table 4).", minimum=1)
+    actor_lr: float = param(0.001, "Actor learning rate alpha (Table 4).", exclusive_minimum=0)
+    critic_lr: float = param(0.002, "Critic learning rate beta (Table 4).", exclusive_minimum=0)
+    gamma: float = param(0.99, "Discount factor (Table 4).", minimum=0, maximum=1)
+    tau: float = param(0.001, "Soft target update rate (Table 4).", exclusive_minimum=0, maximum=1)
+    hidden: tuple[int, ...] = param(
+        (64, 64), "Hidden widths of actor and critics (Table 4).", minimum=1, min_items=1
+    )
+    buffer_size: int = param(
+        100_000, "Replay capacity per seed; the oldest transition goes first.", minimum=1
+    )
+    warmup_steps: int = param(1000, "Steps of uniformly random actions before learning starts.", minimum=0)
+    explore_noise: float = param(
+        0.1, "Std of the Gaussian exploration noise, in units of half the action range.", minimum=0
+    )
+    target_noise: float = param(
+        0.2, "Std of the target policy noise (smoothing and softmax samples), half-range units.", minimum=0
+    )
+    target_noise_clip: float = param(0.5, "Clip of the target policy noise (half-range units).", minimum=0)
+    per_alpha: float = param(0.6, "PER exponent zeta of p = (|TD| + eps)^zeta (eq. 23).", minimum=0)
+    per_beta0: float = param(
+        0.4, "Initial IS exponent beta of PER, annealed linearly to 1 (eq. 23).", minimum=0, maximum=1
+    )
+    per_eps: float = param(1e-6, "PER's eps: every transition keeps a chance.", exclusive_minimum=0)
+    softmax_samples: int = param(10, "Target actions M sampled for the softmax target (eq. 24).", minimum=1)
+    softmax_beta: float = param(
+        0.05,
+        "Inverse temperature of the softmax target (eq. 24); SD3's for BipedalWalker, Hopper, Humanoid.",
+        minimum=0,
+    )
+    softmax_importance: bool = param(
+        True, "Divide each softmax weight by the sampling density of its action (SD3's correction)."
+    )
+    per: bool | None = param(None, "Prioritised replay (eq. 23); null: the algorithm's (td3 on, ddpg off).")
+    softmax: bool | None = param(None, "Softmax target (eq. 24); null: the algorithm's (td3 on, ddpg off).")
+    twin: bool | None = param(None, "Twin critics, min target; null: the algorithm's (td3 on, ddpg off).")
+    delay: int | None = param(
+        None,
+        "Actor and target update every this many updates; null: the algorithm's (td3 5, ddpg 1).",
+        minimum=1,
+    )
+    smoothing: bool | None = param(None, "Target policy smoothing; null: the algorithm's (td3 on, ddpg off).")
+    checkpoint_every: int = param(
+        20, "Episodes between checkpoints (results do not depend on it).", minimum=1
+    )
+    log_every: int = param(10, "Episodes between progress lines.", minimum=1)
+
+
+#: Keys that change what is learned (a checkpoint must match them); the rest only schedules I/O.
+LEARNING_KEYS = tuple(
+    f for f in AgentParams.__dataclass_fields__ if f not in ("checkpoint_every", "log_every")
+)
+
+
+def check_algo(algo: str) -> None:
+    if algo not in ALGOS:
+        raise UserInputError(f"unknown algorithm {algo!r}; known: {', '.join(ALGOS)}")
+
+
+def algorithm_defaults(algo: str) -> dict:
+    """The switches of ``algo`` (a fresh dict): ``per``, ``softmax``, ``twin``, ``delay``, ``smoothing``."""
+    check_algo(algo)
+    return dict(_ALGORITHM_DEFAULTS[algo])
+
+
+def resolve(algo: str, params: AgentParams | dict | None = None) -> dict:
+    """All learning parameters of ``algo`` as a plain dict, the switches filled in from its defaults.
+
+    ``params`` is an :class:`AgentParams` or a mapping of some of its keys
+    (checked: an unknown key or a bad value is a :class:`~pplc.io.UserInputError`).
+    """
+    if not isinstance(params, AgentParams):
+        params = P.parse(AgentParams, dict(params or {}), "agent")
+    cfg = {k: v for k, v in P.as_dict(params).items() if k in LEARNING_KEYS}
+    for key, value in algorithm_defaults(algo).items():
+        if cfg[key] is None:
+            cfg[key] = value
+    cfg["hidden"] = tuple(cfg["hidden"])
+    return cfg
