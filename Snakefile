@@ -10,6 +10,7 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/preprocess.smk"
 include: "workflow/rules/reward.smk"
 include: "workflow/rules/dynamics.smk"
+include: "workflow/rules/agents.smk"
 
 
 rule all:

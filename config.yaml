@@ -58,3 +58,9 @@ dynamics:
   threads: 1
   epochs: 15
   ensemble: 5
+
+# TD3 and DDPG (source §4.4): Table 4's defaults (1,000 episodes of 500 steps, batch 32,
+# actor lr 0.001, critic lr 0.002, gamma 0.99, tau 0.001, delay 5, hidden 64-64), three seeds.
+agents:
+  seeds: [0, 1, 2]
+  threads: 1

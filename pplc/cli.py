@@ -4,7 +4,7 @@ The Snakemake rules call these commands (torch never loads in the scheduler);
 users can run a stage alone, e.g. ``python -m pplc ingest logs.csv out/
 --timestamp time --target cv --action swing`` to check a file before a long
 run. Each stage's arguments come from its declaration (:mod:`pplc.stage`):
-required inputs are positional, optional ones are options, and every parameter
+required inputs are positional, optional ones and lists of files are options, and every parameter
 of its ``Params`` is an option documented in ``--help`` (``--params JSON``
 sets several at once; an explicit option wins).
 
@@ -54,10 +54,19 @@ def _add_tracking(p: argparse.ArgumentParser) -> None:
 def _add_stage(sub, stage: Stage) -> None:
     p = sub.add_parser(stage.name, help=stage.help, description=stage.help)
     for name, spec in stage.inputs.items():
-        if spec.optional or spec.scratch:
+        if spec.many:  # an option, so that a stage may take several lists of files
+            p.add_argument(
+                _option(name),
+                type=Path,
+                nargs="+",
+                metavar="PATH",
+                required=not spec.optional,
+                help=spec.help,
+            )
+        elif spec.optional or spec.scratch:
             p.add_argument(_option(name), type=Path, metavar="PATH", help=spec.help)
         else:
-            p.add_argument(name, type=Path, nargs="+" if spec.many else None, help=spec.help)
+            p.add_argument(name, type=Path, help=spec.help)
     p.add_argument("outdir", type=Path, help="folder the stage writes its outputs to")
     p.add_argument("--seed", type=int, default=0, help="seed of everything random (default 0)")
     p.add_argument("--threads", type=int, default=1, help="threads the stage may use (default 1)")

@@ -19,6 +19,8 @@ STAGE_MODULES: dict[str, str] = {
     "reward": "pplc.reward.stage",
     "dynamics": "pplc.dynamics.stage",
     "dynamics-compare": "pplc.dynamics.compare",
+    "agent": "pplc.agents.stage",
+    "agents-compare": "pplc.agents.compare",
 }
 
 

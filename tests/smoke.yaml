@@ -22,3 +22,12 @@ dynamics:
   ensemble: 2
   rollout_starts: 20
   horizons: [10, 60]
+agents:
+  seeds: [0, 1]
+  episodes: 3
+  episode_steps: 60
+  warmup_steps: 60
+  buffer_size: 1000
+  eval_starts: 3
+  checkpoint_every: 2
+  log_every: 1

@@ -52,7 +52,10 @@ def test_help_lists_every_stage_and_each_stage_documents_its_parameters():
 @pytest.mark.parametrize("name", STAGE_NAMES)
 def test_unknown_and_ill_typed_parameters_are_one_line(name, tmp_path):
     stage = stages.get(name)
-    positional = [tmp_path / k for k, s in stage.inputs.items() if not (s.optional or s.scratch)]
+    positional = [tmp_path / k for k, s in stage.inputs.items() if not (s.optional or s.scratch or s.many)]
+    for k, s in stage.inputs.items():
+        if s.many:
+            positional += [f"--{k}", tmp_path / k]
     res = run_pplc(name, *positional, tmp_path / "out", "--params", '{"bogus": 1}')
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()

@@ -25,6 +25,8 @@ EXPERIMENT = config["experiment"]
 PY = shlex.quote(sys.executable)
 CONFIG_HASH = config_hash(config)
 USE_PLANT = config["data"] == "plant"
+SEEDS = config["agents"]["seeds"]
+ALGOS = config["agents"]["algos"]
 
 
 def out(path):
@@ -36,7 +38,7 @@ def stage_args(name, outdir, seed=None, **scratch):
     """The arguments of ``python -m pplc <name>`` for its rule, as a params function.
 
     Every file the stage reads comes from the rule's ``input:`` (required ones
-    positional, optional ones as ``--name``), in the order the stage declares
+    positional, optional ones and lists as ``--name``), in the order the stage declares
     them; ``scratch`` folders (a resume cache, a checkpoint) are handed in the
     same way but are not outputs, since Snakemake deletes a job's outputs
     before it reruns it. The parameters are the stage's keys of the config
@@ -61,7 +63,7 @@ def stage_args(name, outdir, seed=None, **scratch):
                     raise WorkflowError(f"rule for stage {name} lacks input '{key}'")
                 continue
             paths = list(input[key]) if spec.many else [input[key]]
-            if spec.optional or spec.scratch:
+            if spec.optional or spec.many:
                 options += [f"--{key}", *paths]
             else:
                 words += paths
@@ -99,6 +101,7 @@ def all_targets():
         out("som/contributions.csv"),
         out("reward/spec.json"),
         out("dynamics/fig11.png"),
+        out("agents/fig12.png"),
     ]
     if USE_PLANT:
         targets += [out("raw/fig9.png")]

@@ -481,3 +481,221 @@ properties:
         exclusiveMinimum: 0
         default: 0.1
         description: Accuracy counts predictions with every code within this many training stds.
+  agents:
+    type: object
+    description: TD3 (Alg. 1) and DDPG (eq. 20-22) against the learned dredger (source §4.4, Table 4).
+    additionalProperties: false
+    default: {}
+    properties:
+      episodes:
+        type: integer
+        minimum: 1
+        default: 1000
+        description: Training episodes per seed (Table 4).
+      episode_steps:
+        type: integer
+        minimum: 1
+        default: 500
+        description: Steps per episode (Table 4); every episode starts from a seeded reset.
+      batch_size:
+        type: integer
+        minimum: 1
+        default: 32
+        description: Mini-batch of transitions per update (Table 4).
+      actor_lr:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.001
+        description: Actor learning rate alpha (Table 4).
+      critic_lr:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.002
+        description: Critic learning rate beta (Table 4).
+      gamma:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.99
+        description: Discount factor (Table 4).
+      tau:
+        type: number
+        maximum: 1
+        exclusiveMinimum: 0
+        default: 0.001
+        description: Soft target update rate (Table 4).
+      hidden:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        minItems: 1
+        default:
+        - 64
+        - 64
+        description: Hidden widths of actor and critics (Table 4).
+      buffer_size:
+        type: integer
+        minimum: 1
+        default: 100000
+        description: Replay capacity per seed; the oldest transition goes first.
+      warmup_steps:
+        type: integer
+        minimum: 0
+        default: 1000
+        description: Steps of uniformly random actions before learning starts.
+      explore_noise:
+        type: number
+        minimum: 0
+        default: 0.1
+        description: Std of the Gaussian exploration noise, in units of half the action range.
+      target_noise:
+        type: number
+        minimum: 0
+        default: 0.2
+        description: Std of the target policy noise (smoothing and softmax samples), half-range units.
+      target_noise_clip:
+        type: number
+        minimum: 0
+        default: 0.5
+        description: Clip of the target policy noise (half-range units).
+      per_alpha:
+        type: number
+        minimum: 0
+        default: 0.6
+        description: PER exponent zeta of p = (|TD| + eps)^zeta (eq. 23).
+      per_beta0:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.4
+        description: Initial IS exponent beta of PER, annealed linearly to 1 (eq. 23).
+      per_eps:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0e-06
+        description: 'PER''s eps: every transition keeps a chance.'
+      softmax_samples:
+        type: integer
+        minimum: 1
+        default: 10
+        description: Target actions M sampled for the softmax target (eq. 24).
+      softmax_beta:
+        type: number
+        minimum: 0
+        default: 0.05
+        description: Inverse temperature of the softmax target (eq. 24); SD3's for BipedalWalker, Hopper,
+          Humanoid.
+      softmax_importance:
+        type: boolean
+        default: true
+        description: Divide each softmax weight by the sampling density of its action (SD3's correction).
+      per:
+        type:
+        - boolean
+        - 'null'
+        default: null
+        description: 'Prioritised replay (eq. 23); null: the algorithm''s (td3 on, ddpg off).'
+      softmax:
+        type:
+        - boolean
+        - 'null'
+        default: null
+        description: 'Softmax target (eq. 24); null: the algorithm''s (td3 on, ddpg off).'
+      twin:
+        type:
+        - boolean
+        - 'null'
+        default: null
+        description: 'Twin critics, min target; null: the algorithm''s (td3 on, ddpg off).'
+      delay:
+        type:
+        - integer
+        - 'null'
+        minimum: 1
+        default: null
+        description: 'Actor and target update every this many updates; null: the algorithm''s (td3 5,
+          ddpg 1).'
+      smoothing:
+        type:
+        - boolean
+        - 'null'
+        default: null
+        description: 'Target policy smoothing; null: the algorithm''s (td3 on, ddpg off).'
+      checkpoint_every:
+        type: integer
+        minimum: 1
+        default: 20
+        description: Episodes between checkpoints (results do not depend on it).
+      log_every:
+        type: integer
+        minimum: 1
+        default: 10
+        description: Episodes between progress lines.
+      algos:
+        type: array
+        items:
+          type: string
+          enum:
+          - td3
+          - ddpg
+        minItems: 1
+        uniqueItems: true
+        default:
+        - td3
+        - ddpg
+        description: Algorithms trained and compared.
+      threads:
+        type: integer
+        minimum: 1
+        default: 1
+        description: Torch threads per job (the algorithms train side by side).
+      seeds:
+        type: array
+        items:
+          type: integer
+          minimum: 0
+        minItems: 1
+        default:
+        - 0
+        - 1
+        - 2
+        description: 'Seeds: one independent learner each, trained together in one job.'
+      transition_noise:
+        type: number
+        minimum: 0
+        default: 1.0
+        description: 'Random transition noise (source §5.3): times the model''s residual std; 0: deterministic.'
+      sample_member:
+        type: boolean
+        default: false
+        description: Next code from one ensemble member per step (MBPO/MOPO) instead of the mean.
+      uncertainty_penalty:
+        type: number
+        minimum: 0
+        default: 0.0
+        description: 'Beyond the source: MOPO''s lambda, reward minus lambda times the ensemble spread.'
+      halt_on_uncertainty:
+        type: boolean
+        default: false
+        description: 'Beyond the source: MOReL''s halt, end an episode when the spread leaves the held-out
+          range.'
+      rate_limit_m_min_per_s:
+        type:
+        - number
+        - 'null'
+        exclusiveMinimum: 0
+        default: null
+        description: 'Largest setpoint change per second; null: the percentile of the operators'' changes.'
+      rate_limit_percentile:
+        type: number
+        maximum: 100
+        exclusiveMinimum: 0
+        default: 99.0
+        description: Percentile of the operators' setpoint changes per second, while dredging, that is
+          the rate limit.
+      eval_starts:
+        type: integer
+        minimum: 1
+        default: 20
+        description: Fixed training windows where the operator is replayed and each policy scored.
