@@ -243,8 +243,38 @@ def test_smoke_dag_end_to_end(smoke_run):
         m = json.loads((root / "dynamics" / arch / "metrics.json").read_text())
         assert m["arch"] == arch and m["n_train_windows"] > 0 and m["n_test_windows"] > 0
         assert m["ensemble"] == (2 if arch == "improved" else 1)  # smoke.yaml: ensemble 2
-    for rule in ("simulate", "ingest", "screen", "sdae", "som", "reward", "dynamics_improved"):
+    for rule in ("simulate", "ingest", "screen", "sdae", "som", "reward", "dynamics_improved", "agent_td3"):
         assert (root / "logs" / f"{rule}.log").exists()
+
+
+def test_smoke_agents_write_policies_a_controller_can_run(smoke_run):
+    """TD3 and DDPG for both smoke seeds: curves, metrics, the operator in the same world, Fig. 12."""
+    import torch
+
+    from pplc.agents.networks import policy_forward
+
+    root, _ = smoke_run
+    summary = pd.read_csv(root / "agents" / "summary.csv")
+    assert sorted(zip(summary["algo"], summary["seed"])) == [("ddpg", 0), ("ddpg", 1), ("td3", 0), ("td3", 1)]
+    operator = json.loads((root / "agents" / "operator.json").read_text())
+    assert len(operator["reward"]["per_start"]) == len(operator["starts"]) == 3  # smoke.yaml: eval_starts 3
+    assert (summary["operator_fixed_starts_return"] == operator["reward"]["mean"]).all()
+    for algo in ("td3", "ddpg"):
+        for seed in (0, 1):
+            folder = root / "agents" / algo / f"seed{seed}"
+            curve = pd.read_csv(folder / "curve.csv")
+            assert curve["episode"].tolist() == [1, 2, 3] and curve["env_steps"].tolist() == [60, 120, 180]
+            assert {"return", "tendency", "safety", "violations_density", "concentration"} <= set(curve)
+            m = json.loads((folder / "metrics.json").read_text())
+            assert (
+                m["algo"] == algo and m["env_steps"] == 180 and m["return_last50"] == curve["return"].mean()
+            )
+            policy = torch.load(folder / "policy.pt", weights_only=True)
+            obs = torch.zeros(1, policy["window"] * policy["code_dim"])
+            action = policy_forward(policy["actor"], obs)
+            assert action.shape == (1, 1) and -1 <= float(action) <= 1
+            assert policy["action"]["rate_limit_m_min_per_s"] > 0
+    assert m["params"]["twin"] is False and m["params"]["per"] is False  # ddpg: no twin, uniform replay
 
 
 def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
@@ -266,7 +296,13 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "reward",
         "dynamics",
         "dynamics_compare",
+        "agent",
+        "agents_compare",
     }
+    agent_runs = [r for r in runs if r.data.tags.get("rule") == "agent"]
+    assert sorted(r.data.tags["wildcard.algo"] for r in agent_runs) == ["ddpg", "td3"]
+    for r in agent_runs:  # per-episode returns of every seed as stepped metrics
+        assert len(c.get_metric_history(r.info.run_id, "seed0_return")) == 3
     arch_runs = [r for r in runs if r.data.tags.get("rule") == "dynamics"]
     assert sorted(r.data.tags["wildcard.arch"] for r in arch_runs) == ["conventional", "improved"]
     for r in arch_runs:  # the same metric names, so MLflow's compare view lines them up
