@@ -60,9 +60,8 @@ def plot_fig12(
         color="k",
         ls="--",
         lw=1.2,
-        label=f"operator replayed from the fixed starts: {op['mean']:.3f}",
+        label=f"operator replayed from the fixed starts: {op['mean']:.3f} (std over starts {op['std']:.3f})",
     )
-    ax.axhspan(op["mean"] - op["std"], op["mean"] + op["std"], color="k", alpha=0.07, lw=0)
     ax.set_xlabel("episode")
     ax.set_ylabel("return per episode (eq. 15, learned env)")
     ax.grid(alpha=0.3)
