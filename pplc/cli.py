@@ -165,17 +165,32 @@ def _track(args, stage: Stage, result: StageResult, params, seconds: float) -> N
         from pplc import tracking
 
         wildcards = dict(kv.split("=", 1) for kv in args.wildcards.split(",") if "=" in kv)
-        tracking.log_job(
+        job_params = {**P.as_dict(params), "seed": args.seed, "threads": args.threads, **result.params}
+        job = tracking.log_job(
             args.track,
             args.experiment,
             args.rule or stage.name,
             wildcards=wildcards,
             config_hash=args.config_hash,
-            params={**P.as_dict(params), "seed": args.seed, "threads": args.threads, **result.params},
+            params=job_params,
             metrics={**result.metrics, "seconds": seconds},
             curves=result.curves,
             artifacts=result.artifacts,
         )
+        for name, child in result.children.items():
+            tracking.log_job(
+                args.track,
+                args.experiment,
+                args.rule or stage.name,
+                wildcards=wildcards,
+                config_hash=args.config_hash,
+                params={**job_params, **child.params},
+                metrics=child.metrics,
+                curves=child.curves,
+                artifacts=child.artifacts,
+                parent=job,
+                extra_tags={"child": name},
+            )
     except Exception as exc:  # the outputs are written and valid; tracking is a mirror of them
         _log(f"warning: MLflow logging failed ({type(exc).__name__}: {exc}); the outputs are kept")
 

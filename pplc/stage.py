@@ -33,13 +33,16 @@ class StageResult:
     ``metrics`` are numbers (NaN allowed: it reaches MLflow as NaN and tags the
     run ``diverged``); ``params`` what to record as MLflow params (nested dicts
     are flattened with dots); ``artifacts`` files to attach; ``curves`` series
-    logged with ``step`` = index (per epoch or per episode).
+    logged with ``step`` = index (per epoch or per episode); ``children``
+    named results logged as runs nested under the job's run (the agent stage:
+    one per seed, so MLflow compares seeds and algorithms side by side).
     """
 
     metrics: dict[str, float] = field(default_factory=dict)
     params: dict = field(default_factory=dict)
     artifacts: list[Path] = field(default_factory=list)
     curves: dict[str, list[float]] = field(default_factory=dict)
+    children: dict[str, StageResult] = field(default_factory=dict)  # e.g. one run per seed, nested in MLflow
 
 
 @dataclass(frozen=True)

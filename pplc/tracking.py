@@ -131,11 +131,15 @@ def log_job(
     metrics: dict | None = None,
     curves: dict | None = None,
     artifacts: list | None = None,
+    parent: str | None = None,
+    extra_tags: dict | None = None,
 ) -> str:
     """Log one job as a child run of the current workflow run; return its id.
 
     ``metrics`` maps names to floats; ``curves`` maps names to sequences logged
     with ``step`` = index (per epoch or per episode); ``artifacts`` are paths.
+    ``parent`` nests the run under another than the workflow's (a job's own
+    run, for its per-seed runs); ``extra_tags`` are added to the run's tags.
     """
     from mlflow.entities import Metric, Param
 
@@ -150,10 +154,11 @@ def log_job(
     wc_text = ",".join(f"{k}={v}" for k, v in sorted(wildcards.items()))
     tags = {"rule": rule, "wildcards": wc_text, "config_hash": config_hash, "git_commit": git_commit()}
     tags.update({f"wildcard.{k}": str(v) for k, v in wildcards.items()})
-    parent = parent_run_id(results_root)
+    tags.update(extra_tags or {})
+    parent = parent or parent_run_id(results_root)
     if parent:
         tags["mlflow.parentRunId"] = parent
-    name = rule + (f"[{wc_text}]" if wc_text else "")
+    name = rule + (f"[{wc_text}]" if wc_text else "") + (f"/{tags['child']}" if "child" in tags else "")
     run_id = _retry(c.create_run, exp_id, run_name=name, tags=tags).info.run_id
 
     if any(not math.isfinite(m.value) for m in entries):

@@ -53,10 +53,11 @@ def test_help_lists_every_stage_and_each_stage_documents_its_parameters():
 def test_unknown_and_ill_typed_parameters_are_one_line(name, tmp_path):
     stage = stages.get(name)
     positional = [tmp_path / k for k, s in stage.inputs.items() if not (s.optional or s.scratch or s.many)]
-    for k, s in stage.inputs.items():
+    positional.append(tmp_path / "out")
+    for k, s in stage.inputs.items():  # lists of files are options, after the positionals
         if s.many:
             positional += [f"--{k}", tmp_path / k]
-    res = run_pplc(name, *positional, tmp_path / "out", "--params", '{"bogus": 1}')
+    res = run_pplc(name, *positional, "--params", '{"bogus": 1}')
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     section = stage.section
@@ -64,7 +65,7 @@ def test_unknown_and_ill_typed_parameters_are_one_line(name, tmp_path):
     field, wrong = _first_leaf(stage)
     if field is None:
         return  # dynamics-compare has no parameters
-    res = run_pplc(name, *positional, tmp_path / "out", "--" + field.replace("_", "-"), str(wrong))
+    res = run_pplc(name, *positional, "--" + field.replace("_", "-"), str(wrong))
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and f"'{section}.{field}'" in lines[0] and "Traceback" not in res.stderr

@@ -286,7 +286,11 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
     runs = c.search_runs([exp.experiment_id])
     parents = [r for r in runs if r.data.tags.get("kind") == "workflow"]
     assert len(parents) == 1
-    children = {r.data.tags["rule"]: r for r in runs if r.data.tags.get("mlflow.parentRunId")}
+    children = {
+        r.data.tags["rule"]: r
+        for r in runs
+        if r.data.tags.get("mlflow.parentRunId") and "child" not in r.data.tags
+    }
     assert set(children) == {
         "simulate",
         "ingest",
@@ -299,10 +303,16 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "agent",
         "agents_compare",
     }
-    agent_runs = [r for r in runs if r.data.tags.get("rule") == "agent"]
+    agent_runs = [r for r in runs if r.data.tags.get("rule") == "agent" and "child" not in r.data.tags]
     assert sorted(r.data.tags["wildcard.algo"] for r in agent_runs) == ["ddpg", "td3"]
     for r in agent_runs:  # per-episode returns of every seed as stepped metrics
         assert len(c.get_metric_history(r.info.run_id, "seed0_return")) == 3
+        seeds = [s for s in runs if s.data.tags.get("mlflow.parentRunId") == r.info.run_id]
+        assert sorted(s.data.tags["child"] for s in seeds) == ["seed0", "seed1"]  # one nested run per seed
+        for s in seeds:  # the same metric names per seed and algorithm: MLflow's compare view lines them up
+            assert (
+                len(c.get_metric_history(s.info.run_id, "return")) == 3 and "return_last50" in s.data.metrics
+            )
     arch_runs = [r for r in runs if r.data.tags.get("rule") == "dynamics"]
     assert sorted(r.data.tags["wildcard.arch"] for r in arch_runs) == ["conventional", "improved"]
     for r in arch_runs:  # the same metric names, so MLflow's compare view lines them up

@@ -161,7 +161,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     viol_cols = [f"violations_{c}" for c in concerns]
     curves["violation_steps"] = curves[viol_cols].sum(axis=1)
 
-    artifacts, metrics, mlflow_curves = [], {}, {}
+    artifacts, metrics, mlflow_curves, children = [], {}, {}, {}
     for i, s in enumerate(seeds):
         folder = outdir / f"seed{s}"
         actor = result.actors[i]
@@ -217,6 +217,18 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         write_csv(folder / "curve.csv", curve)
         write_json(folder / "metrics.json", m)
         artifacts += [folder / "metrics.json", folder / "curve.csv"]
+        scalar = {
+            k: float(v) for k, v in m.items() if isinstance(v, (int, float)) and not isinstance(v, bool)
+        }
+        children[f"seed{s}"] = StageResult(
+            metrics=scalar,
+            params={"learner_seed": s},
+            curves={
+                "return": curve["return"].tolist(),
+                "violation_steps": curve["violation_steps"].tolist(),
+                "concentration": curve["concentration"].tolist() if "concentration" in curve else [],
+            },
+        )
         for key in (
             "return_last50",
             "return_best",
@@ -245,6 +257,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         params={"rate_limit": action_map.rate_limit},
         artifacts=artifacts,
         curves=mlflow_curves,
+        children=children,
     )
 
 
