@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import Params, load_world, score_from_fixed_starts
+from pplc.agents.stage import WORLD_INPUTS, Params, load_world, score_from_fixed_starts
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json
 from pplc.plots import subplots
-from pplc.stage import CHANNEL_TABLE, Input, Stage, StageResult
+from pplc.stage import Input, Stage, StageResult
 
 COLORS = {"td3": "tab:blue", "ddpg": "tab:orange"}
 
@@ -139,11 +139,7 @@ STAGE = Stage(
     name="agents-compare",
     help="the operator replayed in the learned env, and Fig. 12: TD3 vs DDPG (source §4.4)",
     inputs={
-        "codes": Input("sdae's codes.parquet"),
-        "sdae": Input("sdae's model.pt"),
-        "dynamics": Input("dynamics/improved/model.pt"),
-        "reward": Input("reward's spec.json"),
-        "channels": CHANNEL_TABLE,
+        **WORLD_INPUTS,
         "metrics": Input("agents/{algo}/seed{s}/metrics.json of every algorithm and seed", many=True),
         "curves": Input("agents/{algo}/seed{s}/curve.csv of every algorithm and seed", many=True),
     },

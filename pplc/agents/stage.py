@@ -261,17 +261,19 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     )
 
 
+#: The files of the learned world (:func:`load_world`), inputs of both agent stages.
+WORLD_INPUTS = {
+    "codes": Input("sdae's codes.parquet (where episodes start)"),
+    "sdae": Input("sdae's model.pt (decodes the safety channels)"),
+    "dynamics": Input("dynamics/improved/model.pt (the learned transitions)"),
+    "reward": Input("reward's spec.json (eq. 14-19)"),
+    "channels": CHANNEL_TABLE,
+}
+
 STAGE = Stage(
     name="agent",
     help="TD3 or DDPG for every seed against the learned dredger (source §4.4, Alg. 1, Table 4)",
-    inputs={
-        "codes": Input("sdae's codes.parquet (where episodes start)"),
-        "sdae": Input("sdae's model.pt (decodes the safety channels)"),
-        "dynamics": Input("dynamics/improved/model.pt (the learned transitions)"),
-        "reward": Input("reward's spec.json (eq. 14-19)"),
-        "channels": CHANNEL_TABLE,
-        "checkpoint": Input("folder for the checkpoint (resume)", scratch=True),
-    },
+    inputs={**WORLD_INPUTS, "checkpoint": Input("folder for the checkpoint (resume)", scratch=True)},
     params=Params,
     run=run,
     config_section="agents",
