@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pplc.io import UserInputError
+from pplc.io import UserInputError, read_table
 
 #: The five safety concerns, in the order of the source's evaluation vector,
 #: with the side on which their alarm lies ("high": alarm above, "low": below).
@@ -131,8 +131,6 @@ def read_channel_table(path) -> ChannelTable:
     user's own minimal table (name, unit, alarms) serves as well as the
     plant's.
     """
-    from pplc.ingest import read_table  # the one reader of CSV/Parquet user files
-
     path = Path(path)
     table = read_table(path)
     if "name" not in table.columns:

@@ -118,13 +118,9 @@ def write_csv(path, df, **kwargs) -> None:
 
 
 def save_figure(path, fig, dpi: int = 120) -> None:
-    """Save a matplotlib figure atomically (made with :func:`pplc.plots.subplots` or pyplot)."""
+    """Save a matplotlib figure (made with :func:`pplc.plots.subplots`) atomically."""
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format=Path(path).suffix.lstrip(".") or "png")
-    if getattr(fig, "number", None) is not None:  # a pyplot figure: release it
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
 
 
 def _json_default(o):

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import WORLD_INPUTS, Params, load_world, score_from_fixed_starts
+from pplc.agents.stage import WORLD_INPUTS, Params, fixed_start_scorer, load_world
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json
 from pplc.plots import subplots
 from pplc.stage import Input, Stage, StageResult
@@ -79,7 +79,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
 
     outdir = Path(outdir)
     world = load_world(inputs)
-    starts, scores = score_from_fixed_starts(world, params, lambda s, amap: operator_actions(world, amap, s))
+    starts, score = fixed_start_scorer(world, params)
+    scores = score(lambda s, amap: operator_actions(world, amap, s))
     operator = summarise(scores, list(world.spec.concerns))
     operator.update(
         starts=starts.tolist(),

@@ -49,9 +49,8 @@ def rollout(
     """
     obs, _ = envs.reset(seed=[int(s) for s in seeds], options={"start_row": starts})
     n = len(starts)
-    out = {"reward": np.zeros(n), "tendency": np.zeros(n), "safety": np.zeros(n)}
+    out = {key: np.zeros(n) for key in (*EPISODE_SUMS, *EPISODE_MEANS)}
     out["violations"] = np.zeros((n, 5))
-    out["concentration"] = np.zeros(n)
     for k in range(horizon):
         obs, reward, terminated, truncated, info = envs.step(act(k, obs))
         ended = np.asarray(terminated) | np.asarray(truncated)
@@ -60,9 +59,10 @@ def rollout(
                 "an episode terminated before the horizon; fixed-start scoring needs all of it"
             )
         out["reward"] += reward
-        for key in ("tendency", "safety", "violations"):
+        for key in EPISODE_SUMS[1:]:  # the reward itself is the step's return value
             out[key] += _step_value(info, ended, key)
-        out["concentration"] += _step_value(info, ended, "concentration") / horizon
+        for key in EPISODE_MEANS:
+            out[key] += _step_value(info, ended, key) / horizon
     return out
 
 

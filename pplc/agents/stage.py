@@ -120,15 +120,23 @@ def load_world(inputs):
     )
 
 
-def score_from_fixed_starts(world, params: Params, act_for) -> tuple[np.ndarray, dict]:
-    """The fixed starts and ``act_for(starts, action_map)``'s scores from them (same noise seeds for all)."""
+def fixed_start_scorer(world, params: Params):
+    """The fixed starts, and a function scoring ``act_for(starts, action_map)`` from them.
+
+    Built once per job: every controller (each seed's policy, the operator)
+    is scored by the same env from the same starts with the same noise seeds.
+    """
     from pplc.agents.fixed_starts import fixed_starts, rollout
     from pplc.envs.vector import LearnedDredgerVectorEnv
 
     starts = fixed_starts(world, params.episode_steps, params.eval_starts)
     envs = LearnedDredgerVectorEnv(len(starts), world=world, **env_options(params))
     noise_seeds = [10_000 + i for i in range(len(starts))]  # one per start, the same for every controller
-    return starts, rollout(envs, starts, noise_seeds, act_for(starts, envs.action_map), params.episode_steps)
+
+    def score(act_for) -> dict:
+        return rollout(envs, starts, noise_seeds, act_for(starts, envs.action_map), params.episode_steps)
+
+    return starts, score
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
@@ -161,6 +169,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     viol_cols = [f"violations_{c}" for c in concerns]
     curves["violation_steps"] = curves[viol_cols].sum(axis=1)
 
+    _, score = fixed_start_scorer(world, params)
     artifacts, metrics, mlflow_curves, children = [], {}, {}, {}
     for i, s in enumerate(seeds):
         folder = outdir / f"seed{s}"
@@ -169,8 +178,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         def act_for(starts, amap, actor=actor):
             return lambda k, obs: policy_forward(actor, torch.as_tensor(obs)).numpy()
 
-        _, scores = score_from_fixed_starts(world, params, act_for)
-        fixed = summarise(scores, concerns)
+        fixed = summarise(score(act_for), concerns)
         curve = curves[curves["seed"] == s].drop(columns="seed").reset_index(drop=True)
         last = curve.tail(50)
         m = {
