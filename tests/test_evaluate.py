@@ -1,0 +1,136 @@
+"""The evaluation's measurements, intervals, step-response table and plant replay, on small cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pplc.evaluate.trajectory import Trajectory, episodes, interval, measure
+from pplc.evaluate.validity import validity_table
+from pplc.reward.spec import RewardSpec
+
+
+def _spec() -> RewardSpec:
+    return RewardSpec(
+        channels=("rho", "ic", "ip", "vac", "vel"),
+        concerns=("density", "cutter_current", "pump_current", "vacuum", "velocity"),
+        sides=("high", "high", "high", "high", "low"),
+        minimum=np.array([1.0, 0.0, 0.0, 0.0, 3.0]),
+        maximum=np.array([1.5, 200.0, 200.0, 100.0, 6.0]),
+        goal=np.array([1.3, 100.0, 150.0, 50.0, 4.8]),
+        threshold=np.array([1.45, 160.0, 180.0, 65.0, 4.4]),
+        alarm=np.array([1.5, 170.0, np.nan, 70.0, 4.2]),
+        safety_weight=1.0,
+    )
+
+
+def _traj(n=10, **over) -> Trajectory:
+    h = np.tile([1.2, 100.0, 150.0, 40.0, 5.0], (n, 1))
+    d = dict(
+        setpoint_m_min=np.full(n, 10.0),
+        h=h,
+        concentration_pct=np.full(n, 12.0),
+        production_m3_h=np.full(n, 900.0),
+        insitu_production_m3_h=np.full(n, 1000.0),
+        swinging=np.ones(n, dtype=bool),
+        forced_stop=np.zeros(n, dtype=bool),
+        blocked=np.zeros(n, dtype=bool),
+        h0=h[0].copy(),
+    )
+    d.update(over)
+    return Trajectory(**d)
+
+
+def test_episodes_counts_stretches_including_one_at_the_start():
+    assert episodes([]) == 0
+    assert episodes([0, 0, 0]) == 0
+    assert episodes([1, 1, 0, 1, 0, 0, 1]) == 3
+    assert episodes([0, 1, 1, 1]) == 1
+
+
+def test_production_per_hour_of_swinging_tells_time_from_control():
+    """Half the time stopped: the mean production halves, the production per swinging hour does not."""
+    spec = _spec()
+    full = measure(_traj(), spec)
+    swinging = np.r_[np.ones(5), np.zeros(5)].astype(bool)
+    half = measure(_traj(production_m3_h=np.r_[np.full(5, 900.0), np.zeros(5)], swinging=swinging), spec)
+    assert full["production_m3_h"] == pytest.approx(900.0)
+    assert half["production_m3_h"] == pytest.approx(450.0)
+    assert half["production_per_swing_h_m3_h"] == pytest.approx(full["production_per_swing_h_m3_h"]) == 900.0
+    assert half["swinging_share"] == 0.5
+
+
+def test_violations_by_concern_side_threshold_and_alarm():
+    spec = _spec()
+    h = np.tile([1.2, 100.0, 150.0, 40.0, 5.0], (10, 1))
+    h[2:5, 1] = 165.0  # beyond the cutter threshold (160), not its alarm (170)
+    h[7, 1] = 175.0  # beyond both
+    h[3:6, 4] = 4.3  # velocity below its low threshold (4.4), above its alarm (4.2)
+    m = measure(_traj(h=h), spec)
+    assert m["violation_s_cutter_current"] == 4
+    assert m["violation_episodes_cutter_current"] == 2
+    assert m["alarm_s_cutter_current"] == 1
+    assert m["violation_s_velocity"] == 3 and m["alarm_s_velocity"] == 0
+    assert m["violation_s_any"] == 5  # rows 2, 3, 4, 7 (cutter) and 3, 4, 5 (velocity)
+    assert m["reward"] < 0
+    safe = measure(_traj(), spec)
+    assert safe["violation_s_any"] == 0 and safe["reward"] == 0.0
+
+
+def test_interval_is_students_t_and_ignores_non_finite():
+    mean, lo, hi, n = interval([1.0, 2.0, 3.0, np.nan])
+    assert (mean, n) == (2.0, 3)
+    assert hi - mean == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)  # t(0.975, 2) · s / √n
+    assert np.isnan(interval([np.nan])[0]) and interval([5.0])[1:3] == (5.0, 5.0)
+
+
+def test_validity_table_leaves_out_forced_stops_and_scores_sign_and_ratio():
+    plant = np.array([[1.0, 2.0], [2.0, -1.0], [3.0, 1.0], [9.0, 9.0]])
+    learned = np.array([[0.5, 1.0], [1.0, 1.0], [1.5, 1.0], [-9.0, -9.0]])
+    forced = np.array([False, False, False, True])
+    table = validity_table({(1.3, 60): (plant, forced)}, {(1.3, 60): learned}, ["cv", "vacuum"])
+    cv = table[table["channel"] == "cv"].iloc[0]
+    assert cv["n"] == 3 and cv["left_out_forced_stop"] == 1
+    assert cv["sign_agreement"] == 1.0 and cv["ratio"] == pytest.approx(0.5)
+    assert cv["correlation"] == pytest.approx(1.0)
+    vac = table[table["channel"] == "vacuum"].iloc[0]
+    assert vac["sign_agreement"] == pytest.approx(2 / 3)
+
+
+def test_summary_pools_seeds_and_keeps_each(monkeypatch):
+    from pplc.evaluate.stage import summarise
+
+    spec = _spec()
+    trajs = []
+    for seed, level in ((0, 800.0), (1, 1000.0)):
+        for start in range(3):
+            tr = _traj(production_m3_h=np.full(10, level + start))
+            tr.meta = {"controller": "td3", "seed": seed, "env": "plant", "start": start}
+            trajs.append(tr)
+    s = summarise(trajs, spec, {"plant": [5, 10]})
+    prod = s[(s["metric"] == "production_m3_h") & (s["horizon_s"] == 10)].set_index("seed")
+    assert prod.loc[-1, "n"] == 6 and prod.loc[-1, "mean"] == pytest.approx(901.0)
+    assert prod.loc[0, "mean"] == pytest.approx(801.0) and prod.loc[1, "n"] == 3
+    assert set(s["horizon_s"]) == {5, 10}
+    assert isinstance(s, pd.DataFrame)
+
+
+def test_plant_replay_restores_the_log_state_and_every_controller_meets_the_same_plant():
+    """A start's snapshot reproduces the log's next rows under the operator; restoring gives the same run."""
+    from pplc.evaluate.plant import operator_controller, replay, run_controller
+    from pplc.plant.params import PlantParams
+    from pplc.plant.simulate import run_simulation
+
+    params = PlantParams()
+    sim = run_simulation(0.1, 3, params)  # 360 rows
+    plant, starts = replay(params, 3, [100, 250], warmup=5)
+    assert [s.row for s in starts] == [100, 250]
+    np.testing.assert_array_equal(starts[0].history[-1], sim.logs.iloc[100, 1:].to_numpy(dtype=float))
+    a = run_controller(plant, starts[0], operator_controller(starts[0]), 50, 25.0, {"controller": "op"})
+    b = run_controller(plant, starts[0], operator_controller(starts[0]), 50, 25.0, {"controller": "op"})
+    np.testing.assert_array_equal(a.h, b.h)
+    cv_col = list(sim.logs.columns).index("swing_speed_setpoint_m_min")
+    np.testing.assert_allclose(a.setpoint_m_min, sim.logs.iloc[101:151, cv_col].to_numpy(), atol=1e-4)
+    c = run_controller(plant, starts[0], lambda obs, t: 14.0, 50, 25.0, {"controller": "const"})
+    assert not np.array_equal(a.h, c.h)
