@@ -62,6 +62,7 @@ UNIFORM = {
     "soil": {"layer_std_m": 0.0, "energy_std_kpa": 0.0, "lenses_per_100m": 0.0, "debris_per_hour": 0.0},
     "vessel": {"swing": {"arc_half_angle_deg": 80.0}},
     "environment": {"engine_setpoint_changes_per_hour": 0.0},
+    "procedure": {"carriage_reset_min_s": 0.0, "carriage_reset_max_s": 0.0, "anchor_moves_per_12h": 0.0},
 }
 START = {"advance_m": 100.0, "angle_deg": -70.0, "direction": 1, "speed_m_min": 8.0}
 
@@ -130,7 +131,7 @@ def test_schema_file_matches_dataclasses():
                 assert "minimum" in sub or sub["type"] == "boolean", f"{path}.{key}"
 
     walk(schema, PlantParams().to_dict(), "plant")
-    assert set(schema["properties"]) == {"vessel", "soil", "operator", "sensors", "environment"}
+    assert set(schema["properties"]) == {"vessel", "soil", "operator", "procedure", "sensors", "environment"}
 
 
 # ---------------------------------------------------------------- channels
@@ -471,7 +472,7 @@ def test_operator_personality_and_reaction():
 
 def test_operator_drives_the_plant_within_normal_ranges(short_sim):
     s = summarize(short_sim)
-    assert s["stepping_stops"] >= 2
+    assert s["stepping_stops"] + s["forced_stops_carriage_reset"] >= 2  # the operator's and the procedure's
     assert s["share_normal_velocity"] > 0.8
     assert s["share_normal_density_dredging"] > 0.8
     assert s["share_normal_vacuum_dredging"] > 0.8
@@ -491,7 +492,9 @@ def test_twelve_hours_alarm_statistics():
         assert s[f"alarm_episodes_{concern}"] >= 1, concern
     assert 5 <= s["alarm_episodes_total"] <= 60
     assert s["blockages"] <= 1
-    assert s["stepping_stops"] >= 20 and 1 <= s["anchor_moves"] <= 3
+    assert s["stepping_stops"] >= 15 and 1 <= s["anchor_moves"] <= 3  # by chance; anchor moves forced
+    assert s["forced_stops_carriage_reset"] == s["carriage_resets"] >= 30
+    assert 0.75 < s["share_dredging"] < 0.9  # about as before the procedure was the plant's (0.83)
     assert s["share_normal_velocity"] > 0.85
     assert s["share_normal_density_dredging"] > 0.85 and s["share_normal_vacuum_dredging"] > 0.85
     assert s["share_normal_swing_speed_dredging"] > 0.5
@@ -545,7 +548,15 @@ def test_write_raw_outputs(tmp_path):
     assert json.loads((tmp_path / "summary.json").read_text()) == json.loads(json.dumps(summary))
     assert all(p.is_file() for p in artifacts) and tmp_path / "summary.json" in artifacts
     assert summary["rows"] == 180 and summary["n_channels"] == len(CHANNELS)
-    for key in ("alarm_episodes_total", "blockages", "stepping_stops", "anchor_moves", "seconds_total"):
+    for key in (
+        "alarm_episodes_total",
+        "blockages",
+        "stepping_stops",
+        "anchor_moves",
+        "forced_stops_carriage_reset",
+        "forced_stop_seconds_anchor_move",
+        "seconds_total",
+    ):
         assert key in summary
     logs = pd.read_parquet(tmp_path / "logs.parquet")
     channels = pd.read_csv(tmp_path / "channels.csv", keep_default_na=False, na_values=[""])

@@ -3,7 +3,7 @@
 Public API (imported lazily, so that reading the parameters or declaring the
 ``simulate`` stage does not compile the physics):
 
-- :class:`PlantParams` (``PlantParams.from_config(d)``): vessel, soil, operator,
+- :class:`PlantParams` (``PlantParams.from_config(d)``): vessel, soil, operator, procedure,
   sensor and environment parameters, the ``plant:`` section of the config;
 - :func:`simulate_logs` ``(hours, seed, params) -> (logs, channels)``;
 - :func:`write_raw` ``(outdir, hours, seed, params) -> (summary, artifacts)``;

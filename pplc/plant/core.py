@@ -5,7 +5,10 @@ and the seeded :class:`~pplc.plant.disturbances.Disturbances`. Its
 :meth:`Plant.step` calls the compiled physics step
 (:func:`pplc.plant.physics.plant_step`) and the compiled monitoring system
 (:func:`pplc.plant.sensors.measure`); ``simulate_logs`` and ``CSDPlantEnv``
-use nothing else to move the plant.
+use nothing else to move the plant. Between the two sits the dredging
+procedure (:class:`~pplc.plant.procedure.Procedure`): during a carriage reset
+or an anchor move the setpoint that reaches the winches, and the one logged,
+is 0 whatever ``step`` receives (:attr:`Plant.forced_stop`).
 
 Time: after construction the plant has run its first second (tape row 0) and
 ``observation`` is the display the operator sees at the start. Each
@@ -27,6 +30,7 @@ from pplc.plant.instruments import (
 )
 from pplc.plant.params import KEY_START, PlantParams
 from pplc.plant.physics import P, S, Y, init_operating_point, pack_params, plant_step
+from pplc.plant.procedure import Procedure
 from pplc.plant.sensors import INST_SIZE, measure
 
 #: Physics output that the alarm of each concern is judged on (noise-free measurement).
@@ -70,7 +74,7 @@ class Plant:
 
     Parameters
     ----------
-    params : the vessel, soil, sensors and environment (the operator section is unused here).
+    params : the vessel, soil, procedure, sensors and environment (the operator section is unused here).
     seed : draws the soil, the tapes and the operating point.
     sensor_faults : spikes, stuck sensors and dropouts (NaN) in the observation.
     start : optional operating point overriding the seeded one
@@ -112,6 +116,7 @@ class Plant:
             self.start["speed_m_min"],
         )
         self.t = 0  # tape rows used so far
+        self.procedure = Procedure(self.params, self.seed, self.state[S.CARRIAGE_RESETS])
         inst0 = self.inst.copy()
         self._advance(self.start["speed_m_min"], faults=False)
         self.held[:] = self.raw  # what a sensor that sticks at once would hold
@@ -134,6 +139,7 @@ class Plant:
     def _advance(self, setpoint_m_min: float, faults: bool):
         exo, noise, spike, drop, stuck = self.dist.rows(self.t)
         self._exo = exo
+        proc = self.procedure
         plant_step(
             self.state,
             self.cells,
@@ -141,16 +147,19 @@ class Plant:
             self.dist.modes,
             self.dist.lenses,
             exo,
-            float(setpoint_m_min),
+            float(proc.gate(setpoint_m_min) if proc.remaining_s else setpoint_m_min),
             self.y,
         )
-        self._measure(noise, spike, drop, stuck, faults)
         self.t += 1
+        if proc.update(self.t - 1, self.state[S.CARRIAGE_RESETS]):  # the flags show the next second
+            self.y[Y.CARRIAGE_RESET_FLAG], self.y[Y.ANCHOR_MOVE_FLAG] = proc.flags()
+        self._measure(noise, spike, drop, stuck, faults)
 
     def step(self, setpoint_m_min: float) -> np.ndarray:
         """Advance one second under the swing-speed setpoint (m/min); returns the raw channel vector.
 
-        The returned array is the plant's own buffer: copy it to keep it.
+        During a forced stop of the procedure the setpoint in force is 0
+        instead. The returned array is the plant's own buffer: copy it to keep it.
         """
         self._advance(setpoint_m_min, self.sensor_faults)
         return self.raw
@@ -185,6 +194,21 @@ class Plant:
         return float(self.state[S.SETPOINT])
 
     @property
+    def forced_stop(self) -> str:
+        """The procedure stop holding the next second: ``""``, ``"carriage_reset"`` or ``"anchor_move"``."""
+        return self.procedure.mode if self.procedure.remaining_s > 0 else ""
+
+    @property
+    def forced_stop_remaining_s(self) -> int:
+        """Seconds the forced stop still holds the swing (0 when none)."""
+        return self.procedure.remaining_s
+
+    @property
+    def swinging(self) -> bool:
+        """The cutter moved along the arc in the last second (noise-free swing speed > 0)."""
+        return bool(self.y[Y.SWING_SPEED_M_MIN] > 0.0)
+
+    @property
     def cv_pct(self) -> float:
         """True volumetric concentration at the densitometer, %."""
         return float(100.0 * self.y[Y.CV_DENS])
@@ -200,6 +224,7 @@ class Plant:
             "inst": self.inst.copy(),
             "held": self.held.copy(),
             "raw": self.raw.copy(),
+            "procedure": self.procedure.snapshot(),
         }
 
     def restore(self, snap: dict) -> None:
@@ -207,3 +232,4 @@ class Plant:
         self.t = snap["t"]
         for key in ("state", "cells", "y", "inst", "held", "raw"):
             getattr(self, key)[:] = snap[key]
+        self.procedure.restore(snap["procedure"])

@@ -7,7 +7,13 @@ Observation: the raw channel vector (float32) in the order of
 an operating point drawn from the reset seed, lasts ``horizon`` steps
 (``truncated``) unless the line blocks (``terminated``). ``info`` carries the
 physical KPIs: ``production_m3_h`` (solids, source eq. 1), ``cv_pct``,
-``alarms`` (concern -> bool, on the noise-free measurements), ``blockage``.
+``alarms`` (concern -> bool, on the noise-free measurements), ``blockage``,
+``setpoint_m_min`` (the setpoint in force), ``forced_stop`` (``""``,
+``"carriage_reset"`` or ``"anchor_move"``: the dredging procedure holds the
+coming second's swing at zero whatever the action, :mod:`pplc.plant.procedure`;
+the observation's ``carriage_reset_flag`` and ``anchor_move_flag`` show the same) and
+``swinging`` (the cutter moved in the last second), so evaluations can report
+production per hour of swinging.
 
 The default reward is a plain production-minus-alarms signal,
 ``production / production_scale − alarm_penalty · (alarms active) −
@@ -116,7 +122,7 @@ class CSDPlantEnv(gym.Env):
             self.operator = Operator(self.params, self.plant_seed)
             self._start_s = 0
         self._steps = 0
-        return self.plant.observation.astype(np.float32), self._info(None)
+        return self.plant.observation.astype(np.float32), self._info()
 
     def step(self, action):
         if self.plant is None:
@@ -127,20 +133,22 @@ class CSDPlantEnv(gym.Env):
         a = min(max(a, float(self.action_space.low[0])), float(self.action_space.high[0]))
         obs = self.plant.step(a).astype(np.float32)
         self._steps += 1
-        info = self._info(a)
+        info = self._info()
         reward = self.reward_fn(info) if self.reward_fn is not None else self._default_reward(info)
         terminated = bool(info["blockage"])
         truncated = (self._steps >= self.horizon) and not terminated
         return obs, float(reward), terminated, truncated, info
 
-    def _info(self, setpoint: float | None) -> dict:
+    def _info(self) -> dict:
         p = self.plant
         return {
             "production_m3_h": p.production_m3_h,
             "cv_pct": p.cv_pct,
             "alarms": p.alarms(),
             "blockage": p.blocked,
-            "setpoint_m_min": p.setpoint_m_min if setpoint is None else setpoint,
+            "setpoint_m_min": p.setpoint_m_min,  # in force: 0 during a forced stop
+            "forced_stop": p.forced_stop,
+            "swinging": p.swinging,
             "shift_time_s": self.shift_time,
             "plant_seed": self.plant_seed,
         }

@@ -9,7 +9,9 @@ name their slots:
 - ``S``: the plant state (swing, ladder, line, machinery, counters);
 - ``Y``: the outputs of a step, in the units of their channels, plus ground
   truth that no sensor shows (true Cv along the line, bed, plug, solids
-  accounting);
+  accounting); the last two, the procedure's status flags, are written by
+  :class:`~pplc.plant.core.Plant` from :mod:`pplc.plant.procedure`, not by the
+  compiled step;
 - ``X``: exogenous drivers, the first columns of the disturbance tape (one row
   per second).
 
@@ -89,7 +91,8 @@ Y = _enum(
     ELECTRIC_LOAD_KW SPUD_CYLINDER_BAR SWING_DIR_FLAG CARRIAGE_MOVING_FLAG
     CV_MOUTH CV_DENS RHO_DENS CV_LINE BED_FRACTION PLUG BLOCKED BLOCKAGES SOLIDS_IN_M3
     SOLIDS_OUT_M3 INVENTORY_M3 PRODUCTION_M3_H PRODUCTION_TOTAL_M3 QCUT_M3_H LAYER_M ENERGY_KPA
-    SPILL REVERSALS CARRIAGE_RESETS CRITICAL_VELOCITY_M_S CAVITATION_FLAG""",
+    SPILL REVERSALS CARRIAGE_RESETS CRITICAL_VELOCITY_M_S CAVITATION_FLAG
+    CARRIAGE_RESET_FLAG ANCHOR_MOVE_FLAG""",
 )
 
 #: Exogenous drivers (the first columns of the disturbance tape).

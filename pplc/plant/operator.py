@@ -19,9 +19,15 @@ moves the swing-speed setpoint:
   with a period of 1-2 min;
 - has attention lapses of 20-60 s now and then (more when tired), and now and
   then knowingly rides out a warning for 10-30 s (more when aggressive);
-- stops for stepping at an arc end: always at a carriage reset, otherwise with
-  a probability (1-3 min, pumps on water); one or two anchor moves per 12 h
-  (10-20 min); after a blockage, stops and flushes until the flow is back.
+- stops of its own choice: a stepping stop at an arc end by chance (1-3 min,
+  pumps on water; not at a carriage reset, which is the procedure's); after a
+  blockage, stops and flushes until the flow is back;
+- the stops of the dredging procedure (carriage reset, anchor move) are the
+  plant's (:mod:`pplc.plant.procedure`): while the displays show
+  ``carriage_reset_flag`` or ``anchor_move_flag`` the operator holds the lever
+  at 0, and when the flag clears resumes at about the former speed, as after a
+  stepping stop. ``events`` records these stops too, under the procedure's
+  kind names (``"carriage_reset"``, ``"anchor_move"``), as seen on the displays.
 
 Comparing with a learned controller from identical states and disturbances.
 The plant's disturbances (soil, tide, weather, engine setpoint, debris,
@@ -56,11 +62,15 @@ import numpy as np
 from pplc.plant.disturbances import rng_for
 from pplc.plant.instruments import CHANNEL_INDEX, SAFETY_CHANNELS, TARGET_CHANNEL, alarm_limits
 from pplc.plant.params import KEY_OPERATOR, PlantParams
+from pplc.plant.procedure import ANCHOR_MOVE, CARRIAGE_RESET
 
 HOUR_S = 3600.0
-SHIFT_S = 12 * HOUR_S
 
-DREDGE, STEP_STOP, ANCHOR, FLUSH = "dredge", "step_stop", "anchor", "flush"
+#: Modes: dredging, the operator's own stops, and waiting out a stop of the procedure.
+DREDGE, STEP_STOP, FLUSH = "dredge", "step_stop", "flush"
+PROCEDURE_STOPS = (CARRIAGE_RESET, ANCHOR_MOVE)
+#: Stops whose end the operator resumes from at about the former speed.
+RESUME_FORMER = (STEP_STOP, *PROCEDURE_STOPS)
 
 
 class Operator:
@@ -74,7 +84,9 @@ class Operator:
     Attributes
     ----------
     aggressiveness, attention : the drawn personality (0-1).
-    events : list of ``(kind, t_start, t_end)`` of stops, anchor moves, flushes, lapses, pushes.
+    events : list of ``(kind, t_start, t_end)`` of its stepping stops, flushes, lapses and
+        warnings ridden out, and of the procedure stops it saw (``"carriage_reset"``,
+        ``"anchor_move"``; from the first display showing the flag to the first clear one).
     """
 
     def __init__(self, params: PlantParams | None = None, seed: int = 0):
@@ -124,6 +136,11 @@ class Operator:
         self._idx = {c: CHANNEL_INDEX[ch] for c, ch in SAFETY_CHANNELS.items()}
         self._i_cv = CHANNEL_INDEX[TARGET_CHANNEL]
         self._i_moving = CHANNEL_INDEX["spud_carriage_moving_flag"]
+        self._i_flags = {
+            CARRIAGE_RESET: CHANNEL_INDEX["carriage_reset_flag"],
+            ANCHOR_MOVE: CHANNEL_INDEX["anchor_move_flag"],
+        }
+        self._open = -1  # index in events of the stop in progress
         self._i_carriage = CHANNEL_INDEX["spud_carriage_position_m"]
         self._i_speed = CHANNEL_INDEX["swing_speed_m_min"]
         self.setpoint = None  # taken from the display at the first look
@@ -144,11 +161,6 @@ class Operator:
         self._low_flow_s = 0
         self._flow_ok_s = 0
         self._flush_s = 0.0
-        gap = SHIFT_S / max(op.anchor_moves_per_12h, 1e-9)
-        self._anchor_gap = gap
-        first = gap * self._rng.uniform(op.anchor_first_min_share, 1.0)
-        self._next_anchor = first if op.anchor_moves_per_12h > 0 else math.inf
-        self._anchor_due = False
 
     # --------------------------------------------------------------- helpers
     def _read(self, obs, name, i, smooth=True):
@@ -170,14 +182,25 @@ class Operator:
     def _begin(self, mode, t, duration):
         if self.mode == DREDGE:
             self._before_stop = self.setpoint
+        else:  # one stop runs into another (a flag shows up during a stepping stop, a blockage)
+            self._close(t)
         self.mode = mode
         self.mode_until = t + duration
         self._pending = []
+        self._open = len(self.events)
         self.events.append((mode, float(t), float(t + duration)))
+
+    def _close(self, t):
+        """The stop in progress ends at ``t`` (if it was open-ended or runs on)."""
+        if self._open >= 0:
+            kind, t0, t1 = self.events[self._open]
+            self.events[self._open] = (kind, t0, min(t1, float(t)))
+            self._open = -1
 
     def _resume(self, t):
         op = self.params.operator
-        if self.mode == STEP_STOP and self._before_stop > 0.0:  # back to about the speed before the stop
+        self._close(t)
+        if self.mode in RESUME_FORMER and self._before_stop > 0.0:  # back to about the former speed
             self.setpoint = self._before_stop * self._rng.uniform(1.0 - op.resume_spread, 1.0)
         else:
             self.setpoint = op.resume_speed_m_min * self._rng.uniform(
@@ -203,6 +226,10 @@ class Operator:
             self._history.setdefault(k, deque(maxlen=self._trend_n)).append(v)
         moving = self._read(obs, "moving", self._i_moving, smooth=False)
         carriage = self._read(obs, "carriage", self._i_carriage, smooth=False)
+        forced = ""  # a stop of the procedure on the displays?
+        for kind, i in self._i_flags.items():
+            if self._read(obs, kind, i, smooth=False) > 0.5:
+                forced = kind
         if self.setpoint is None:
             shown = self._read(obs, "speed", self._i_speed, smooth=False)
             self.setpoint = shown if shown == shown else op.resume_speed_m_min
@@ -216,8 +243,6 @@ class Operator:
         self._prev_moving = moving if moving == moving else self._prev_moving
         if carriage == carriage:
             self._prev_carriage = carriage
-        if t >= self._next_anchor:
-            self._anchor_due = True
 
         # blockage: flow collapsed on the display -> stop and flush
         vel = vals["velocity"]
@@ -233,28 +258,27 @@ class Operator:
             flowing = vel == vel and vel > op.flush_velocity_ratio * self.v_c
             self._flow_ok_s = self._flow_ok_s + 1 if flowing else 0
             if self._flow_ok_s >= self._flush_s:
-                kind, t0, _ = self.events[-1]
-                self.events[-1] = (kind, t0, t)
                 self._resume(t)
             else:
                 return 0.0
 
-        if self.mode in (STEP_STOP, ANCHOR):
+        # the procedure holds the swing: lever at 0 until the flag clears
+        if forced:
+            if self.mode != forced:
+                self._begin(forced, t, math.inf)
+            return 0.0
+        if self.mode in PROCEDURE_STOPS:
+            self._resume(t)
+
+        if self.mode == STEP_STOP:
             if t < self.mode_until:
                 return 0.0
             self._resume(t)
 
-        # arc end reached: stepping stop or anchor move?
-        if arrived:
-            if self._anchor_due:
-                self._anchor_due = False
-                spread = op.anchor_gap_spread
-                self._next_anchor = t + self._anchor_gap * self._rng.uniform(1.0 - spread, 1.0 + spread)
-                self._begin(ANCHOR, t, self._rng.uniform(op.anchor_move_min_s, op.anchor_move_max_s))
-                return 0.0
-            if carriage_reset or self._rng.random() < op.step_stop_probability:
-                self._begin(STEP_STOP, t, self._rng.uniform(op.step_stop_min_s, op.step_stop_max_s))
-                return 0.0
+        # arc end reached (not a carriage reset, the procedure's): a stepping stop by chance
+        if arrived and not carriage_reset and self._rng.random() < op.step_stop_probability:
+            self._begin(STEP_STOP, t, self._rng.uniform(op.step_stop_min_s, op.step_stop_max_s))
+            return 0.0
 
         # decided nudges take effect after the reaction time
         while self._pending and t >= self._pending[0][0]:
@@ -324,8 +348,17 @@ class Operator:
 
     # ------------------------------------------------------------- summary
     def counts(self) -> dict[str, int]:
-        """Number of stepping stops, anchor moves, flushes, lapses and warnings ridden out so far."""
-        out = {STEP_STOP: 0, ANCHOR: 0, FLUSH: 0, "lapse": 0, "push": 0}
+        """Events so far: its own stepping stops, flushes, lapses and warnings ridden out, and the
+        carriage resets and anchor moves of the procedure it waited out."""
+        out = {STEP_STOP: 0, FLUSH: 0, "lapse": 0, "push": 0, CARRIAGE_RESET: 0, ANCHOR_MOVE: 0}
         for kind, _, _ in self.events:
             out[kind] += 1
+        return out
+
+    def stop_seconds(self, until: float = math.inf) -> dict[str, float]:
+        """Seconds of stepping stops, flushes and seen procedure stops so far (open ones up to ``until``)."""
+        out = dict.fromkeys((STEP_STOP, FLUSH, *PROCEDURE_STOPS), 0.0)
+        for kind, t0, t1 in self.events:
+            if kind in out:
+                out[kind] += max(min(t1, until) - t0, 0.0)
         return out

@@ -15,7 +15,9 @@ Sections (top-level keys of ``plant:``):
 - ``soil``: densities, grain, layer-thickness and cutting-energy fields, lenses,
   spillage, debris;
 - ``operator``: the human at the controls (target Cv, personality, timing,
-  stops);
+  the stops of its own choice);
+- ``procedure``: the stops the dredging procedure imposes whoever holds the
+  lever (carriage resets, anchor moves);
 - ``sensors``: imperfections of the monitoring system (noise, vibration,
   densitometer, quantisation, dropouts, spikes, stuck sensors);
 - ``environment``: tide, wind, waves, temperatures, engine-setpoint changes.
@@ -43,7 +45,7 @@ LOG_START = "2024-01-01 00:00:00"
 #: (seed, chunk index), so the first hour of a 12 h log equals a 1 h log.
 TAPE_CHUNK_S = 3600
 #: Substream keys of a seed (numpy SeedSequence entropy ``[seed, key, ...]``).
-KEY_SOIL, KEY_EXOGENOUS, KEY_SENSORS, KEY_OPERATOR, KEY_START = 1, 2, 3, 4, 5
+KEY_SOIL, KEY_EXOGENOUS, KEY_SENSORS, KEY_OPERATOR, KEY_START, KEY_PROCEDURE = 1, 2, 3, 4, 5, 6
 
 
 def _p(default: float | int | bool, lo: float | None, hi: float | None, doc: str):
@@ -328,23 +330,19 @@ class OperatorParams:
     push_max_s: float = _p(30.0, 0.0, 600.0, "longest ride-out of a warning")
     min_speed_m_min: float = _p(3.0, 0.0, 20.0, "lowest setpoint while dredging")
     max_speed_m_min: float = _p(20.0, 1.0, 60.0, "highest setpoint the operator uses (aggressiveness 0.5)")
-    resume_speed_m_min: float = _p(8.0, 0.0, 30.0, "setpoint after a stop")
+    resume_speed_m_min: float = _p(8.0, 0.0, 30.0, "setpoint after a flush (or a stop from standstill)")
     resume_spread: float = _p(0.15, 0.0, 0.9, "resume speeds vary by this share")
     start_speed_min_m_min: float = _p(9.0, 0.0, 60.0, "a run starts swinging between this ...")
     start_speed_max_m_min: float = _p(14.0, 0.0, 60.0, "... and this speed")
     max_pending_nudges: int = _p(2, 1, 10, "nudges the operator has decided but not yet made, at most")
     step_stop_probability: float = _p(
-        0.35, 0.0, 1.0, "chance of a stepping stop at a reversal (always at a carriage reset)"
+        0.35,
+        0.0,
+        1.0,
+        "chance of the operator's own stepping stop at an arc end (carriage resets are the procedure's)",
     )
     step_stop_min_s: float = _p(60.0, 0.0, 1800.0, "shortest stepping stop")
     step_stop_max_s: float = _p(180.0, 0.0, 3600.0, "longest stepping stop")
-    anchor_moves_per_12h: float = _p(1.5, 0.0, 20.0, "anchor moves per 12 h shift")
-    anchor_move_min_s: float = _p(600.0, 0.0, 7200.0, "shortest anchor move")
-    anchor_move_max_s: float = _p(1200.0, 0.0, 7200.0, "longest anchor move")
-    anchor_first_min_share: float = _p(
-        0.15, 0.0, 1.0, "the first anchor move comes after at least this share of the mean gap"
-    )
-    anchor_gap_spread: float = _p(0.5, 0.0, 0.99, "gaps between anchor moves vary by +/- this share")
     blockage_velocity_ratio: float = _p(0.5, 0.0, 1.0, "displayed velocity / V_c taken as a blockage")
     blockage_detect_s: int = _p(
         5, 1, 600, "seconds of collapsed flow before the operator calls it a blockage"
@@ -357,6 +355,29 @@ class OperatorParams:
     )
     flush_min_s: float = _p(180.0, 0.0, 3600.0, "shortest such time")
     flush_max_s: float = _p(420.0, 0.0, 7200.0, "longest such time")
+
+
+# ------------------------------------------------------------------ procedure
+@dataclass(frozen=True)
+class ProcedureParams:
+    """The stops the dredging procedure imposes, whoever holds the lever (:mod:`pplc.plant.procedure`).
+
+    Drawn from the plant seed only, never from the actions, so every controller
+    run from one seed meets the same k-th carriage-reset duration and the same
+    anchor-move schedule. A duration of 0 (or no anchor moves) switches a stop off.
+    """
+
+    carriage_reset_min_s: float = _p(
+        60.0, 0.0, 3600.0, "shortest carriage reset (spuds changed, carriage back), swing held at zero"
+    )
+    carriage_reset_max_s: float = _p(180.0, 0.0, 3600.0, "longest carriage reset")
+    anchor_moves_per_12h: float = _p(1.5, 0.0, 20.0, "anchor moves per 12 h shift (on a seeded schedule)")
+    anchor_move_min_s: float = _p(600.0, 0.0, 7200.0, "shortest anchor move, swing held at zero")
+    anchor_move_max_s: float = _p(1200.0, 0.0, 7200.0, "longest anchor move")
+    anchor_first_min_share: float = _p(
+        0.15, 0.0, 1.0, "the first anchor move comes after at least this share of the mean gap"
+    )
+    anchor_gap_spread: float = _p(0.5, 0.0, 0.99, "gaps between anchor moves vary by +/- this share")
 
 
 # -------------------------------------------------------------------- sensors
@@ -417,6 +438,9 @@ class PlantParams:
     vessel: VesselParams = _section(VesselParams, "the dredger's machinery and geometry")
     soil: SoilParams = _section(SoilParams, "the soil being dredged")
     operator: OperatorParams = _section(OperatorParams, "the human operator model")
+    procedure: ProcedureParams = _section(
+        ProcedureParams, "stops the dredging procedure imposes (carriage resets, anchor moves)"
+    )
     sensors: SensorParams = _section(SensorParams, "imperfections of the monitoring system")
     environment: EnvironmentParams = _section(EnvironmentParams, "tide, weather, engine setpoint")
 

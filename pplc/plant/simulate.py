@@ -21,9 +21,10 @@ from pplc.channels import SAFETY_CONCERNS
 from pplc.io import atomic_path, write_csv, write_json, write_parquet
 from pplc.plant.core import ALARM_OUTPUTS, Plant
 from pplc.plant.instruments import CHANNEL_NAMES, CHANNELS, channel_table
-from pplc.plant.operator import ANCHOR, FLUSH, STEP_STOP, Operator
+from pplc.plant.operator import FLUSH, STEP_STOP, Operator
 from pplc.plant.params import LOG_START, PlantParams
 from pplc.plant.physics import Y
+from pplc.plant.procedure import ANCHOR_MOVE, CARRIAGE_RESET, KINDS
 from pplc.plant.sensors import INST_SPIKES, INST_STUCK
 
 #: Alarm exceedances closer than this are one episode (s).
@@ -159,11 +160,22 @@ def summarize(sim: Simulation, params: PlantParams | None = None) -> dict:
     out["alarm_episodes_total"] = total
     out["blockages"] = int(tr[-1, Y.BLOCKAGES])
     out["blocked_seconds"] = int((tr[:, Y.BLOCKED] > 0).sum())
+    # stops: the procedure's (forced on the plant, whatever the setpoint) and the operator's own
+    proc = sim.plant.procedure
+    for kind in KINDS:
+        out[f"forced_stops_{kind}"] = sum(k == kind for k, _, _ in proc.events)
+        out[f"forced_stop_seconds_{kind}"] = int(proc.held_s[kind])
+    out["forced_stop_seconds_total"] = int(sum(proc.held_s.values()))
+    out["anchor_moves"] = out[f"forced_stops_{ANCHOR_MOVE}"]
     counts = sim.operator.counts()
-    out["stepping_stops"] = counts[STEP_STOP]
-    out["anchor_moves"] = counts[ANCHOR]
+    own_s = sim.operator.stop_seconds(until=rows)
+    out["stepping_stops"] = counts[STEP_STOP]  # the operator's own, by chance at arc ends
+    out["stepping_stop_seconds"] = int(round(own_s[STEP_STOP]))
     out["flushes"] = counts[FLUSH]
+    out["flush_seconds"] = int(round(own_s[FLUSH]))
     out["attention_lapses"] = counts["lapse"]
+    out["operator_seen_carriage_resets"] = counts[CARRIAGE_RESET]
+    out["operator_seen_anchor_moves"] = counts[ANCHOR_MOVE]
     out["swings"] = int(tr[-1, Y.REVERSALS])
     out["carriage_resets"] = int(tr[-1, Y.CARRIAGE_RESETS])
     out["operator_aggressiveness"] = round(sim.operator.aggressiveness, 4)
@@ -177,6 +189,7 @@ def summarize(sim: Simulation, params: PlantParams | None = None) -> dict:
     out["share_cv_10_20"] = float(((cv >= 10) & (cv <= 20)).mean())
     out["cv_oscillation_period_s"] = cv_oscillation_period_s(cv, dredging)
     out["share_dredging"] = float(dredging.mean())
+    out["share_swinging"] = float((tr[:, Y.SWING_SPEED_M_MIN] > 0.0).mean())
     normal = {
         "velocity": (Y.VELOCITY_M_S, 4.5, 5.8),
         "density": (Y.DENSITY_T_M3, 1.10, 1.40),

@@ -3,8 +3,10 @@
 Writes ``logs.parquet`` (timestamp + the channels), ``channels.csv`` (name,
 unit, subsystem, description, alarms, role, concern), ``fig9.png``, one figure
 per subsystem under ``subsystems/`` and ``summary.json``, the measured facts
-of the run (alarm episodes per concern, stops, swings, Cv percentiles, shares
-of time in the normal ranges, mass balance), which are also its MLflow metrics.
+of the run (alarm episodes per concern; stops: the procedure's forced stops
+by kind with their seconds and the operator's own stepping stops and flushes;
+swings, Cv percentiles, shares of time in the normal ranges, mass balance),
+which are also its MLflow metrics.
 """
 
 from __future__ import annotations

@@ -16,9 +16,10 @@ At the arc end (±35° at radius R = 60 m) the cutter stands for
 ``reversal_dwell_s`` (6 s) whatever the setpoint, the dredger steps forward
 (advance and spud carriage + step, 1.5 m), the swing direction reverses, and
 when the carriage has run its stroke (4.5 m, every 3 steps) it resets to one
-step. This dwell and the braking are the only stops the plant forces: the
-longer stops of the procedure (the stepping stop at a carriage reset, anchor
-moves) are the operator's (:mod:`pplc.plant.operator`).
+step. The dwell and the braking are the stops forced here; the longer stops
+of the procedure (the spud change after a carriage reset, anchor moves) are
+imposed on the setpoint by :mod:`pplc.plant.procedure`, outside the compiled
+step.
 
 Swing winch loads (per second). The hauling winch carries the pretension,
 the side force of the cutting (:func:`pplc.plant.cutting.side_force_kn`) and

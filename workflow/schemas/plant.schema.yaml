@@ -1257,7 +1257,7 @@ properties:
         minimum: 0.0
         maximum: 30.0
         default: 8.0
-        description: setpoint after a stop
+        description: setpoint after a flush (or a stop from standstill)
       resume_spread:
         type: number
         minimum: 0.0
@@ -1287,7 +1287,8 @@ properties:
         minimum: 0.0
         maximum: 1.0
         default: 0.35
-        description: chance of a stepping stop at a reversal (always at a carriage reset)
+        description: chance of the operator's own stepping stop at an arc end (carriage resets are the
+          procedure's)
       step_stop_min_s:
         type: number
         minimum: 0.0
@@ -1300,36 +1301,6 @@ properties:
         maximum: 3600.0
         default: 180.0
         description: longest stepping stop
-      anchor_moves_per_12h:
-        type: number
-        minimum: 0.0
-        maximum: 20.0
-        default: 1.5
-        description: anchor moves per 12 h shift
-      anchor_move_min_s:
-        type: number
-        minimum: 0.0
-        maximum: 7200.0
-        default: 600.0
-        description: shortest anchor move
-      anchor_move_max_s:
-        type: number
-        minimum: 0.0
-        maximum: 7200.0
-        default: 1200.0
-        description: longest anchor move
-      anchor_first_min_share:
-        type: number
-        minimum: 0.0
-        maximum: 1.0
-        default: 0.15
-        description: the first anchor move comes after at least this share of the mean gap
-      anchor_gap_spread:
-        type: number
-        minimum: 0.0
-        maximum: 0.99
-        default: 0.5
-        description: gaps between anchor moves vary by +/- this share
       blockage_velocity_ratio:
         type: number
         minimum: 0.0
@@ -1361,6 +1332,54 @@ properties:
         maximum: 7200.0
         default: 420.0
         description: longest such time
+  procedure:
+    type: object
+    description: stops the dredging procedure imposes (carriage resets, anchor moves)
+    additionalProperties: false
+    default: {}
+    properties:
+      carriage_reset_min_s:
+        type: number
+        minimum: 0.0
+        maximum: 3600.0
+        default: 60.0
+        description: shortest carriage reset (spuds changed, carriage back), swing held at zero
+      carriage_reset_max_s:
+        type: number
+        minimum: 0.0
+        maximum: 3600.0
+        default: 180.0
+        description: longest carriage reset
+      anchor_moves_per_12h:
+        type: number
+        minimum: 0.0
+        maximum: 20.0
+        default: 1.5
+        description: anchor moves per 12 h shift (on a seeded schedule)
+      anchor_move_min_s:
+        type: number
+        minimum: 0.0
+        maximum: 7200.0
+        default: 600.0
+        description: shortest anchor move, swing held at zero
+      anchor_move_max_s:
+        type: number
+        minimum: 0.0
+        maximum: 7200.0
+        default: 1200.0
+        description: longest anchor move
+      anchor_first_min_share:
+        type: number
+        minimum: 0.0
+        maximum: 1.0
+        default: 0.15
+        description: the first anchor move comes after at least this share of the mean gap
+      anchor_gap_spread:
+        type: number
+        minimum: 0.0
+        maximum: 0.99
+        default: 0.5
+        description: gaps between anchor moves vary by +/- this share
   sensors:
     type: object
     description: imperfections of the monitoring system
