@@ -98,6 +98,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--experiment", default="pplc")
     p.add_argument("--config-hash", default="")
     p.set_defaults(stage=None)
+
+    from pplc.controller import advise  # argument parsing only; the controllers load when it runs
+
+    advise.add_parser(sub)
     return parser
 
 
@@ -209,6 +213,8 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     start = time.perf_counter()
     try:
+        if args.stage is None and getattr(args, "handler", None) is not None:
+            return args.handler(args)  # a command that is not a stage (advise)
         if args.stage is None:
             _cmd_track(args)
             return 0
