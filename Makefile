@@ -8,9 +8,18 @@ PY := $(VENV)/bin/python
 CORES ?= 2
 STAMP := $(VENV)/.pplc-installed
 
-.PHONY: setup reproduce test lint smoke report clean-results
+.PHONY: setup chromium reproduce test lint smoke report clean-results
 
-setup: $(STAMP)
+setup: $(STAMP) chromium
+
+# Headless Chromium for the report and MLflow UI tests: installed with apt where that works (root, as
+# on CI); elsewhere a hint, since the tests skip without a browser unless CI is set.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	  { if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	      echo "setup: installing chromium (apt-get)"; \
+	      { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } || { echo "setup: FAILED at step: apt-get install chromium" >&2; exit 1; }; \
+	    else echo "setup: no chromium; install it (Debian/Ubuntu: sudo apt-get install chromium) or set CHROMIUM=/path/to/chrome"; fi; }
 
 # Re-run the install whenever the pinned requirements or the build script change.
 $(STAMP): environment.txt scripts/install_minepy.sh pyproject.toml

@@ -64,3 +64,15 @@ dynamics:
 agents:
   seeds: [0, 1, 2]
   threads: 1
+
+# The PI loop with overriding limits, the non-learning baseline: a FOPDT model identified
+# on the training split, SIMC tuning (pplc/controller/pi.py).
+pi: {}
+
+# Evaluation (source §5.3, and on the plant beyond it; docs/evaluation.md): the operator,
+# the PI loop, DDPG and TD3 from the same held-out starts, 500 s on the learned model,
+# 500 s and 1 h on the plant, and the step responses that tell how far the model holds.
+evaluate:
+  starts: 20
+  horizon_s: 500
+  long_horizon_s: 3600

@@ -21,6 +21,9 @@ STAGE_MODULES: dict[str, str] = {
     "dynamics-compare": "pplc.dynamics.compare",
     "agent": "pplc.agents.stage",
     "agents-compare": "pplc.agents.compare",
+    "pi": "pplc.controller.stage",
+    "evaluate": "pplc.evaluate.stage",
+    "report": "pplc.report.stage",
 }
 
 

@@ -14,6 +14,12 @@ its UI can compare runs (improved vs conventional CNN, TD3 vs DDPG).
 - Parallel jobs share one sqlite file: every call retries on
   ``database is locked``. Metrics go in batches (``log_batch``), curves as
   stepped metrics, one batch per job rather than one call per value.
+- The experiment is tagged ``mlflow.experimentKind = custom_model_development``
+  (set on an existing one that lacks it), so MLflow 3's UI treats it as
+  model training, not as a GenAI app waiting for its first trace. MLflow
+  3.18's sidebar switch (GenAI / Model training) still starts on GenAI in a
+  fresh browser: the README's link adds ``?workflowType=machine_learning``
+  (``docs/report.md``).
 - A metric that is NaN or infinite is logged as it is (MLflow stores NaN and
   ±inf) and the run is tagged ``diverged=true``: a diverged run must not look
   like a run with a missing value. A value that is not a number at all is a
@@ -33,6 +39,8 @@ from pplc.io import write_text
 PARENT_FILE = Path(".mlflow") / "parent_run_id"
 CONFIG_HASH_FILE = Path(".mlflow") / "config_hash"
 _BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
+#: The experiment tag that makes MLflow 3's UI open on the training runs, not on its GenAI page.
+EXPERIMENT_KIND = ("mlflow.experimentKind", "custom_model_development")
 
 
 def tracking_uri(results_root) -> str:
@@ -63,20 +71,28 @@ def client(results_root):
 
 
 def ensure_experiment(results_root, experiment: str) -> str:
-    """Create the store and experiment if missing; return the experiment id."""
+    """Create the store and experiment if missing; return the experiment id.
+
+    The experiment carries ``mlflow.experimentKind`` = ``custom_model_development``
+    (:data:`EXPERIMENT_KIND`): without it MLflow 3's UI guesses the kind, and
+    for an experiment of plain runs it opens on its GenAI page ("Send your
+    first trace") instead of the runs. An experiment made before the tag
+    existed gets it here too, so an old ``mlflow.db`` opens the same way.
+    """
     c = client(results_root)
     exp = _retry(c.get_experiment_by_name, experiment)
-    if exp is not None:
-        return exp.experiment_id
-    artifacts = (Path(results_root).resolve() / "mlartifacts").as_uri()
-    try:
+    if exp is None:
+        artifacts = (Path(results_root).resolve() / "mlartifacts").as_uri()
         kwargs = {} if os.environ.get("MLFLOW_TRACKING_URI") else {"artifact_location": artifacts}
-        return _retry(c.create_experiment, experiment, **kwargs)
-    except Exception:
-        exp = _retry(c.get_experiment_by_name, experiment)  # created concurrently
-        if exp is None:
-            raise
-        return exp.experiment_id
+        try:
+            return _retry(c.create_experiment, experiment, tags=dict([EXPERIMENT_KIND]), **kwargs)
+        except Exception:
+            exp = _retry(c.get_experiment_by_name, experiment)  # created concurrently
+            if exp is None:
+                raise
+    if exp.tags.get(EXPERIMENT_KIND[0]) is None:  # a user's own choice of kind is left alone
+        _retry(c.set_experiment_tag, exp.experiment_id, *EXPERIMENT_KIND)
+    return exp.experiment_id
 
 
 def git_commit() -> str:

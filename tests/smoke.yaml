@@ -31,3 +31,8 @@ agents:
   eval_starts: 3
   checkpoint_every: 2
   log_every: 1
+evaluate:
+  starts: 3
+  horizon_s: 100
+  long_horizon_s: 200
+  step_holds_s: [20, 60]

@@ -78,10 +78,14 @@ def test_violations_by_concern_side_threshold_and_alarm():
     assert safe["violation_s_any"] == 0 and safe["reward"] == 0.0
 
 
-def test_interval_is_students_t_and_ignores_non_finite():
-    mean, lo, hi, n = interval([1.0, 2.0, 3.0, np.nan])
-    assert (mean, n) == (2.0, 3)
-    assert hi - mean == pytest.approx(4.302653 * 1.0 / np.sqrt(3), rel=1e-5)  # t(0.975, 2) · s / √n
+def test_interval_is_a_seeded_bootstrap_inside_the_data_and_ignores_non_finite():
+    values = [0.0, 0.0, 0.0, 0.0, 40.0, 0.0, 3.0, np.nan]
+    mean, lo, hi, n = interval(values)
+    assert n == 7 and mean == pytest.approx(43 / 7)
+    assert 0.0 <= lo < mean < hi <= 40.0  # a t interval would reach below zero here
+    assert interval(values) == (mean, lo, hi, n)
+    wide = interval(np.r_[values[:7], values[:7]])  # twice the starts: a narrower interval
+    assert wide[2] - wide[1] < hi - lo
     assert np.isnan(interval([np.nan])[0]) and interval([5.0])[1:3] == (5.0, 5.0)
 
 

@@ -277,6 +277,32 @@ def test_smoke_agents_write_policies_a_controller_can_run(smoke_run):
     assert m["params"]["twin"] is False and m["params"]["per"] is False  # ddpg: no twin, uniform replay
 
 
+def test_smoke_evaluation_compares_every_controller_on_the_learned_env_and_the_plant(smoke_run):
+    """Operator, PI, DDPG and TD3 from the same starts: learned 100 s, plant 100 s and 200 s (smoke.yaml)."""
+    root, _ = smoke_run
+    s = pd.read_csv(root / "eval" / "summary.csv")
+    cells = set(zip(s["controller"], s["env"], s["horizon_s"]))
+    for ctrl in ("operator", "pi", "ddpg", "td3"):
+        assert {(ctrl, "learned", 100), (ctrl, "plant", 100), (ctrl, "plant", 200)} <= cells
+    pooled = s[(s["seed"] == -1) & (s["metric"] == "production_m3_h")]
+    assert (pooled["n"] == pooled["controller"].map({"operator": 3, "pi": 3, "ddpg": 6, "td3": 6})).all()
+    assert {"production_per_swing_h_m3_h", "violation_s_any", "alarm_s_vacuum", "share_at_goal"} <= set(
+        s["metric"]
+    )
+    assert ((s["lo"] <= s["mean"] + 1e-9) & (s["mean"] <= s["hi"] + 1e-9) | s["mean"].isna()).all()
+    rollouts = pd.read_parquet(root / "eval" / "rollouts.parquet")
+    plant = rollouts[rollouts["env"] == "plant"]
+    assert len(plant) == 6 * 3 * 200 and plant["setpoint_m_min"].between(0, 25).all()
+    # the same three starts for everyone, on both environments
+    assert rollouts.groupby(["controller", "env"], observed=True)["start"].nunique().eq(3).all()
+    validity = pd.read_csv(root / "eval" / "validity.csv")
+    assert set(validity["hold_s"]) == {20, 60} and set(validity["factor"]) == {0.7, 1.3}
+    assert set(validity["channel"]) >= {"concentration", "suction_vacuum_kpa"}
+    pi = json.loads((root / "pi" / "controller.json").read_text())
+    assert pi["format"] == "pplc.pi_controller" and pi["tuning"]["Kc"] != 0
+    assert (root / "report" / "report.md").read_text().count("![") >= 5
+
+
 def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
     from mlflow.tracking import MlflowClient
 
@@ -302,6 +328,9 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "dynamics_compare",
         "agent",
         "agents_compare",
+        "pi",
+        "evaluate",
+        "report",
     }
     agent_runs = [r for r in runs if r.data.tags.get("rule") == "agent" and "child" not in r.data.tags]
     assert sorted(r.data.tags["wildcard.algo"] for r in agent_runs) == ["ddpg", "td3"]

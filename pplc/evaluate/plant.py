@@ -126,19 +126,19 @@ def operator_controller(start: PlantStart):
 def row_controller(ctrl, start: PlantStart, channel_names):
     """A deployable controller on raw rows, warmed up on the rows before the start.
 
-    It is reset, shown the ``history`` rows (their setpoints are discarded:
-    the operator was in charge), and told the setpoint in force, from which
-    its rate limit moves.
+    It is reset, shown the ``history`` rows (while the operator was in
+    charge: nothing is decided), and takes over from the setpoint in force,
+    from which its rate limit moves. Rows go in on the controller's fast path
+    (``act_array``) in the plant's channel order.
     """
+    ctrl.set_channel_names(channel_names)
     ctrl.reset()
-    names = list(channel_names)
     t0 = start.row - len(start.history) + 1
     for j, row in enumerate(start.history):
-        ctrl.observe(dict(zip(names, row.tolist())) | {"timestamp": float(t0 + j)})
+        ctrl.observe_array(row, float(t0 + j))
     ctrl.take_over(start.setpoint_m_min)
 
     def act(obs, t):
-        setpoint, _ = ctrl.act(dict(zip(names, obs.tolist())) | {"timestamp": float(t)})
-        return setpoint
+        return ctrl.act_array(obs, float(t))[0]
 
     return act

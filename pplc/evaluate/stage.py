@@ -21,7 +21,7 @@ the logs came from, from the same held-out starts:
   learned model against the plant.
 
 Writes ``summary.csv`` (long: controller, seed (−1: pooled or none), env,
-horizon_s, metric, mean, lo, hi, n; the interval is Student's t at 95 % over
+horizon_s, metric, mean, lo, hi, n; the interval is a 95 % bootstrap over
 starts, and over starts × seeds for the pooled rows), ``rollouts.parquet``
 (every second of every rollout), ``validity.csv`` and the figures
 ``fig13_learned.png``, ``fig13_plant.png``, ``production_violations.png``,
@@ -200,8 +200,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     policies = load_policies(inputs["policies"])
     starts = heldout_starts(world, params.horizon_s, params.starts)
     n = len(starts)
-    on_plant = bool(inputs.get("plant_summary"))
-    plant_summary = read_json(inputs["plant_summary"]) if on_plant else None
+    on_plant = bool(inputs.get("summary"))
+    plant_summary = read_json(inputs["summary"]) if on_plant else None
     diameter = params.pipe_diameter_m
     if diameter is None and on_plant:
         diameter = params.plant.vessel.pipeline.discharge_diameter_m
@@ -301,7 +301,6 @@ def _plant_second(world, rows) -> np.ndarray:
 
 def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory, log):
     from pplc.controller import Controller
-
     from pplc.evaluate import plant as P
     from pplc.plant.instruments import CHANNEL_NAMES
 
@@ -310,7 +309,9 @@ def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory
     if pi_factory:
         ctrls.append(("pi", -1, lambda st: P.row_controller(pi_factory(), st, CHANNEL_NAMES)))
     for p in policies:
-        ctrl = Controller.from_files(p["path"], inputs["sdae"], inputs["channels"], inputs["ingest_report"])
+        ctrl = Controller.from_files(
+            p["path"], inputs["sdae"], inputs["channels"], inputs["ingest_report"], inputs["logs"]
+        )
         ctrls.append((p["algo"], int(p["seed"]), lambda st, c=ctrl: P.row_controller(c, st, CHANNEL_NAMES)))
     out = []
     for name, s, make in ctrls:
@@ -347,8 +348,9 @@ STAGE = Stage(
         **WORLD_INPUTS,
         "policies": Input("agents/{algo}/seed{s}/policy.pt of every algorithm and seed", many=True),
         "ingest_report": Input("clean/report.json (ingest's repairs the controller applies online)"),
+        "logs": Input("clean/logs.parquet (the training rows the controller's guard is fitted on)"),
         "pi": Input("pi/controller.json (the fitted PI loop)", optional=True),
-        "plant_summary": Input("raw/summary.json (the logs are the plant's: evaluate on it)", optional=True),
+        "summary": Input("raw/summary.json (the logs are the plant's: evaluate on it)", optional=True),
     },
     params=Params,
     run=run,

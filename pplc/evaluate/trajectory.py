@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 HOUR_S = 3600.0
+#: Seed of the bootstrap intervals (fixed: the same values give the same interval).
+BOOTSTRAP_SEED = 12345
 
 
 @dataclass
@@ -106,10 +108,13 @@ def measure(traj: Trajectory, spec) -> dict[str, float]:
     return out
 
 
-def interval(values, level: float = 0.95) -> tuple[float, float, float, int]:
-    """Mean and the Student-t interval of the mean at ``level`` over finite ``values``; NaN when none."""
-    from scipy import stats
+def interval(values, level: float = 0.95, resamples: int = 2000) -> tuple[float, float, float, int]:
+    """Mean and the percentile-bootstrap interval of the mean at ``level`` over finite ``values``.
 
+    A bootstrap, not Student's t: violation seconds and shares are bounded
+    and skewed (most starts at 0), and a t interval would reach below zero.
+    Seeded, so the same values always give the same interval. NaN when none.
+    """
     v = np.asarray(values, dtype=float)
     v = v[np.isfinite(v)]
     n = len(v)
@@ -118,5 +123,7 @@ def interval(values, level: float = 0.95) -> tuple[float, float, float, int]:
     mean = float(v.mean())
     if n == 1:
         return mean, mean, mean, 1
-    half = float(stats.t.ppf(0.5 + level / 2, n - 1) * v.std(ddof=1) / np.sqrt(n))
-    return mean, mean - half, mean + half, n
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    means = v[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
+    lo, hi = np.quantile(means, [0.5 - level / 2, 0.5 + level / 2])
+    return mean, float(lo), float(hi), n

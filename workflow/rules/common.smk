@@ -102,6 +102,7 @@ def all_targets():
         out("reward/spec.json"),
         out("dynamics/fig11.png"),
         out("agents/fig12.png"),
+        out("report/report.md"),
     ]
     if USE_PLANT:
         targets += [out("raw/fig9.png")]

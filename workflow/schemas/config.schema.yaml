@@ -699,3 +699,107 @@ properties:
         minimum: 1
         default: 20
         description: Fixed training windows where the operator is replayed and each policy scored.
+  pi:
+    type: object
+    description: PI loop on the concentration with overriding limits, SIMC-tuned (beyond the source).
+    additionalProperties: false
+    default: {}
+    properties:
+      approach_margin:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.05
+        description: A limiter acts this share of its channel's training range before the safety threshold.
+      override_gain:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.05
+        description: A limiter's slow-down per second at its threshold, as a share of the setpoint range.
+      tau_c_s:
+        type:
+        - number
+        - 'null'
+        exclusiveMinimum: 0
+        default: null
+        description: 'SIMC''s closed-loop time constant (s); null: the dead time (SIMC''s tight setting).'
+      filter_s:
+        type:
+        - number
+        - 'null'
+        minimum: 0
+        default: null
+        description: 'Time constant of the concentration''s measurement filter (s); null: half the dead
+          time.'
+      max_delay_s:
+        type: integer
+        minimum: 0
+        maximum: 600
+        default: 60
+        description: Largest dead time (s) the identification tries.
+      rate_limit_percentile:
+        type: number
+        maximum: 100
+        exclusiveMinimum: 0
+        default: 99.0
+        description: 'Without a policy: the percentile of the operators'' setpoint changes per second:
+          the rate limit.'
+  evaluate:
+    type: object
+    description: Operator, PI, DDPG and TD3 from the same held-out starts, on the learned model and the
+      plant.
+    additionalProperties: false
+    default: {}
+    properties:
+      starts:
+        type: integer
+        minimum: 1
+        default: 20
+        description: Held-out start rows (evenly spaced over the test split).
+      horizon_s:
+        type: integer
+        minimum: 10
+        default: 500
+        description: Horizon on the learned env and the short one on the plant (s).
+      long_horizon_s:
+        type: integer
+        minimum: 10
+        default: 3600
+        description: The long horizon on the plant (s).
+      warmup_s:
+        type: integer
+        minimum: 1
+        default: 30
+        description: Raw rows before a start that a deployed controller has seen (its history).
+      step_factors:
+        type: array
+        items:
+          type: number
+          minimum: 0
+        default:
+        - 0.7
+        - 1.3
+        description: 'Validity: the setpoint is stepped to these multiples of the one in force.'
+      step_holds_s:
+        type: array
+        items:
+          type: integer
+          minimum: 2
+        default:
+        - 60
+        - 120
+        - 300
+        description: 'Validity: the step is compared after these many seconds.'
+      step_average_s:
+        type: integer
+        minimum: 1
+        default: 10
+        description: 'Validity: the change is the mean of the hold''s last seconds.'
+      pipe_diameter_m:
+        type:
+        - number
+        - 'null'
+        exclusiveMinimum: 0
+        default: null
+        description: 'Discharge pipe diameter for eq. 1 in the learned env; null: the plant''s (unknown
+          for own logs).'
