@@ -29,10 +29,17 @@ def _as_2d(a) -> np.ndarray:
     return a
 
 
-def _ratio_score(numerator: np.ndarray, denominator: np.ndarray) -> np.ndarray:
-    """1 − num/den, with scikit-learn's convention where den is zero."""
+def _ratio_score(numerator: np.ndarray, denominator: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """1 − num/den, with scikit-learn's convention where den is zero.
+
+    ``den`` counts as zero when it is below ``1e-24 · scale`` (``scale``: the
+    same sum or mean over the squared values themselves): a column that is
+    constant in the data but shifted and scaled in floating point (a status
+    flag that never changes in the held-out part, standardised) has a
+    variance of rounding error, not zero, and would otherwise score −1e29.
+    """
     out = np.ones_like(numerator)
-    nonzero = denominator > 0
+    nonzero = denominator > 1e-24 * scale
     out[nonzero] = 1.0 - numerator[nonzero] / denominator[nonzero]
     out[~nonzero & (numerator > 0)] = 0.0
     return out
@@ -50,8 +57,8 @@ def per_column(y_true, y_pred) -> dict[str, np.ndarray]:
     rmse = np.sqrt(np.mean(err**2, axis=0))  # eq. 26
     ss_res = np.sum(err**2, axis=0)
     ss_tot = np.sum((y - y.mean(axis=0)) ** 2, axis=0)
-    r2 = _ratio_score(ss_res, ss_tot)  # eq. 27
-    evs = _ratio_score(np.var(err, axis=0), np.var(y, axis=0))  # eq. 28
+    r2 = _ratio_score(ss_res, ss_tot, np.sum(y**2, axis=0))  # eq. 27
+    evs = _ratio_score(np.var(err, axis=0), np.var(y, axis=0), np.mean(y**2, axis=0))  # eq. 28
     return {"mae": mae, "rmse": rmse, "r2": r2, "evs": evs}
 
 

@@ -38,3 +38,16 @@ def test_constant_target_follows_scikit_learn():
 def test_shape_mismatch_rejected():
     with pytest.raises(ValueError):
         regression_metrics(np.ones(3), np.ones(4))
+
+
+def test_a_column_constant_up_to_rounding_scores_like_a_constant_one():
+    """A flag that never changes in the held-out part, after standardisation: not R² = −1e29."""
+    from pplc.metrics import per_column
+
+    rng = np.random.default_rng(0)
+    flag = np.full(500, -0.0847) + rng.normal(0, 1e-17, 500)  # (0 − mean) / std, with rounding error
+    pred = flag + rng.normal(0, 0.01, 500)
+    m = per_column(flag, pred)
+    assert m["r2"][0] == 0.0 and m["evs"][0] == 0.0  # scikit-learn: imperfect prediction of a constant
+    exact = per_column(flag, flag)
+    assert exact["r2"][0] == 1.0
