@@ -95,3 +95,24 @@ def write_clean(folder: Path, frame: pd.DataFrame, target: str, action: str, saf
         }
     ).to_csv(folder / "channels.csv", index=False)
     return {"logs": folder / "logs.parquet", "channels": folder / "channels.csv"}
+
+
+def toy_reward_spec(train: pd.DataFrame, safety: dict[str, str], target: str = "cv_pct"):
+    """A reward spec of ``train``'s safety channels (``safety``: concern -> column, in the
+    source's order): thresholds at mean ± 2 std on each concern's alarm side, the goal the median."""
+    from pplc.reward.spec import RewardSpec
+
+    H = train[list(safety.values())].to_numpy()
+    mean, std = H.mean(0), H.std(0)
+    high = np.array([True, True, True, True, False])
+    return RewardSpec(
+        list(safety.values()),
+        list(safety),
+        ["high", "high", "high", "high", "low"],
+        H.min(0),
+        H.max(0),
+        np.median(H, 0),
+        np.where(high, mean + 2 * std, mean - 2 * std),
+        np.full(5, np.nan),
+        meta={"target": target, "goal_method": {"quantile": 0.9, "basis": "safe rows"}},
+    )

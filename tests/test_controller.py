@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
-from conftest import synthetic_logs, write_clean
+from conftest import synthetic_logs, toy_reward_spec, write_clean
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -37,7 +37,6 @@ def build_results(root: Path, n: int = 400) -> Path:
     """A results root with what the controllers read: clean logs, channels, report, SDAE, policy, spec."""
     import dataclasses
 
-    from pplc.reward.spec import RewardSpec
     from pplc.sdae.estimator import SDAE
 
     raw = synthetic_logs(n)
@@ -86,20 +85,7 @@ def build_results(root: Path, n: int = 400) -> Path:
     }
     (root / "agents/td3/seed0").mkdir(parents=True, exist_ok=True)
     torch.save(policy, root / "agents/td3/seed0/policy.pt")
-    H = train[list(SAFETY.values())].to_numpy()
-    mean, std = H.mean(0), H.std(0)
-    high = np.array([True, True, True, True, False])
-    spec = RewardSpec(
-        list(SAFETY.values()),
-        list(SAFETY),
-        ["high", "high", "high", "high", "low"],
-        H.min(0),
-        H.max(0),
-        np.median(H, 0),
-        np.where(high, mean + 2 * std, mean - 2 * std),
-        np.full(5, np.nan),
-        meta={"target": "cv_pct", "goal_method": {"quantile": 0.9, "basis": "safe rows"}},
-    )
+    spec = toy_reward_spec(train, SAFETY)
     spec.save(root / "reward/spec.json")
     return root
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import write_clean
+from conftest import toy_reward_spec, write_clean
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_controller import SAFETY, junk, stamps
@@ -51,21 +51,7 @@ def fopdt_logs(n: int = 4000, seed: int = 0) -> pd.DataFrame:
 
 
 def spec_of(train: pd.DataFrame) -> RewardSpec:
-    channels = list(SAFETY.values())
-    H = train[channels].to_numpy()
-    high = np.array([True, True, True, True, False])
-    mean, std = H.mean(0), H.std(0)
-    return RewardSpec(
-        channels,
-        list(SAFETY),
-        ["high", "high", "high", "high", "low"],
-        H.min(0),
-        H.max(0),
-        np.median(H, 0),
-        np.where(high, mean + 2 * std, mean - 2 * std),
-        np.full(5, np.nan),
-        meta={"target": "cv_pct", "goal_method": {"quantile": 0.9, "basis": "safe rows"}},
-    )
+    return toy_reward_spec(train, SAFETY)
 
 
 @pytest.fixture(scope="module")

@@ -27,12 +27,12 @@ EPISODE_SUMS = ("reward", "tendency", "safety", "violations")
 EPISODE_MEANS = ("concentration",)
 
 
-def fixed_starts(world, horizon: int, n: int) -> np.ndarray:
-    """Up to ``n`` evenly spaced training rows ending a window while dredging, with ``horizon`` rows left."""
-    ends = window_ends(world.frame, world.window, horizon)["train"]
+def fixed_starts(world, horizon: int, n: int, split: str = "train") -> np.ndarray:
+    """Up to ``n`` evenly spaced rows of ``split`` ending a window while dredging, ``horizon`` rows left."""
+    ends = window_ends(world.frame, world.window, horizon)[split]
     ends = ends[world.setpoints[ends] > 0]
     if len(ends) == 0:
-        raise ValueError(f"no training window with {horizon} rows after it in one run while dredging")
+        raise ValueError(f"no {split} window with {horizon} rows after it in one run while dredging")
     if len(ends) > n:
         ends = ends[np.unique(np.linspace(0, len(ends) - 1, n).round().astype(int))]
     return ends

@@ -42,7 +42,6 @@ from pplc.evaluate.trajectory import ARRAYS, interval, measure
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_parquet
 from pplc.params import param, section
 from pplc.plant.params import PlantParams
-from pplc.runs import window_ends
 from pplc.stage import Input, Stage, StageResult
 
 #: Noise seeds of the learned rollouts, one per start, the same for every controller.
@@ -90,16 +89,12 @@ class Params:
 
 def heldout_starts(world, horizon: int, n: int) -> np.ndarray:
     """Up to ``n`` evenly spaced test rows ending a window in one run, dredging, ``horizon`` rows left."""
-    ends = window_ends(world.frame, world.window, horizon)["test"]
-    ends = ends[world.setpoints[ends] > 0]
-    if len(ends) == 0:
-        raise UserInputError(
-            f"the held-out split has no window of {world.window} rows with {horizon} rows after it "
-            "in one run while dredging; lower evaluate.horizon_s or hold out more logs"
-        )
-    if len(ends) > n:
-        ends = ends[np.unique(np.linspace(0, len(ends) - 1, n).round().astype(int))]
-    return ends
+    from pplc.agents.fixed_starts import fixed_starts
+
+    try:
+        return fixed_starts(world, horizon, n, split="test")
+    except ValueError as exc:
+        raise UserInputError(f"{exc}; lower evaluate.horizon_s or hold out more logs") from None
 
 
 def load_policies(paths) -> list[dict]:
@@ -274,7 +269,7 @@ def _one_start(trajectories, start: int) -> dict:
     """Per env, controller → trajectory from ``start`` (seed 0 or the lowest seed of each algorithm)."""
     shown: dict = {}
     for tr in trajectories:
-        if tr.meta["start"] != start and not (tr.meta["env"] == "plant" and tr.meta.get("log_row") == start):
+        if tr.meta["start"] != start:
             continue
         d = shown.setdefault(tr.meta["env"], {})
         if tr.meta["controller"] not in d:
