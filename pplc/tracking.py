@@ -18,8 +18,9 @@ its UI can compare runs (improved vs conventional CNN, TD3 vs DDPG).
   (set on an existing one that lacks it), so MLflow 3's UI treats it as
   model training, not as a GenAI app waiting for its first trace. MLflow
   3.18's sidebar switch (GenAI / Model training) still starts on GenAI in a
-  fresh browser: the README's link adds ``?workflowType=machine_learning``
-  (``docs/report.md``).
+  fresh browser: the README's link adds ``?workflowType=machine_learning``,
+  and sorts by run name (``orderByKey=attributes.run_name``), since the UI
+  folds child runs under their parent only while sorted by date.
 - A metric that is NaN or infinite is logged as it is (MLflow stores NaN and
   ±inf) and the run is tagged ``diverged=true``: a diverged run must not look
   like a run with a missing value. A value that is not a number at all is a

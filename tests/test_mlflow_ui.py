@@ -106,16 +106,43 @@ def server(tmp_path):
             os.killpg(proc.pid, signal.SIGKILL)
 
 
-def test_readme_link_opens_on_the_training_runs(server, tmp_path):
-    port, exp_id = server
-    url = f"http://127.0.0.1:{port}/#/experiments/{exp_id}/runs?workflowType=machine_learning"
-    dom = browse(url, tmp_path, budget_ms=30000)
-    assert "Send your first trace" not in dom  # not the GenAI landing page ...
-    assert ">workflow<" in dom and "matching runs" in dom  # ... but the runs table with the workflow run
-    shot = Path(os.environ.get("PPLC_SCREENSHOTS", tmp_path)) / "mlflow_runs.png"
-    shot.parent.mkdir(parents=True, exist_ok=True)
-    browse(url, tmp_path, screenshot=shot, budget_ms=30000, size="1400,900")
+#: The README's links: the runs table sorted by name (MLflow nests child runs only when the table
+#: is sorted by date, so every stage run is on the first page), and the same as charts.
+RUNS_QUERY = "workflowType=machine_learning&orderByKey=attributes.run_name&orderByAsc=true"
+CHARTS_QUERY = RUNS_QUERY + "&compareRunsMode=CHART"
+
+
+def _screenshot(url, tmp_path, name):
     from PIL import Image
 
+    shot = Path(os.environ.get("PPLC_SCREENSHOTS", tmp_path)) / name
+    shot.parent.mkdir(parents=True, exist_ok=True)
+    browse(url, tmp_path, screenshot=shot, budget_ms=30000, size="1400,900")
     with Image.open(shot) as im:
         assert im.size == (1400, 900) and np.asarray(im.convert("L")).std() > 10
+
+
+def test_readme_link_opens_on_the_stage_runs(server, tmp_path):
+    port, exp_id = server
+    url = f"http://127.0.0.1:{port}/#/experiments/{exp_id}/runs?{RUNS_QUERY}"
+    dom = browse(url, tmp_path, budget_ms=30000)
+    assert "Send your first trace" not in dom  # not the GenAI landing page ...
+    assert "matching runs" in dom  # ... but the runs table, every stage run on the first page, unfolded
+    for run in (
+        ">workflow<",
+        ">ingest<",
+        ">agent[algo=td3]<",
+        ">agent[algo=ddpg]<",
+        "dynamics[arch=improved]",
+    ):
+        assert run in dom, run
+    _screenshot(url, tmp_path, "mlflow_runs.png")
+
+
+def test_readme_link_draws_td3_and_ddpg_curves_side_by_side(server, tmp_path):
+    port, exp_id = server
+    url = f"http://127.0.0.1:{port}/#/experiments/{exp_id}/runs?{CHARTS_QUERY}"
+    dom = browse(url, tmp_path, budget_ms=30000)
+    assert "Model metrics" in dom  # the chart view: one chart per metric over the visible runs
+    assert "agent[algo=td3]/seed0" in dom and "agent[algo=ddpg]/seed0" in dom
+    _screenshot(url, tmp_path, "mlflow_charts.png")
