@@ -70,7 +70,7 @@ def test_violations_by_concern_side_threshold_and_alarm():
     m = measure(_traj(h=h), spec)
     assert m["violation_s_cutter_current"] == 4
     assert m["violation_episodes_cutter_current"] == 2
-    assert m["alarm_s_cutter_current"] == 1
+    assert m["alarm_s_cutter_current"] == 1 and m["alarm_episodes_cutter_current"] == 1
     assert m["violation_s_velocity"] == 3 and m["alarm_s_velocity"] == 0
     assert m["violation_s_any"] == 5  # rows 2, 3, 4, 7 (cutter) and 3, 4, 5 (velocity)
     assert m["reward"] < 0

@@ -76,7 +76,7 @@ def measure(traj: Trajectory, spec) -> dict[str, float]:
     - ``insitu_production_m3_h``: mean bank volume cut per hour;
     - per concern, seconds and episodes beyond the reward's safety threshold
       (``violation_s_*``, ``violation_episodes_*``) and beyond the alarm limit
-      (``alarm_s_*``); ``violation_s_any``: seconds with any concern beyond;
+      (``alarm_s_*``, ``alarm_episodes_*``); ``violation_s_any``: seconds with any concern beyond;
     - ``blockages``: onsets of a blockage; ``reward``: eq. 15 summed over the horizon.
     """
     h = np.asarray(traj.h, dtype=float)
@@ -103,6 +103,7 @@ def measure(traj: Trajectory, spec) -> dict[str, float]:
         out[f"violation_s_{concern}"] = float(viol[:, i].sum())
         out[f"violation_episodes_{concern}"] = float(episodes(viol[:, i]))
         out[f"alarm_s_{concern}"] = float(alarm[:, i].sum())
+        out[f"alarm_episodes_{concern}"] = float(episodes(alarm[:, i]))
     prev = np.vstack([np.asarray(traj.h0, dtype=float)[None], h[:-1]])
     out["reward"] = float(spec.reward(prev, h).sum()) if n else 0.0
     return out
