@@ -1,14 +1,18 @@
 # PPLC: two commands on a fresh machine (Python 3.11):
 #   make reproduce   install (if needed) and run the whole study (snakemake --cores 2)
 #   make test        install (if needed) and run the test suite
+#   make reproduce PROFILE=slurm   the study through a Snakemake profile (workflow/profiles/slurm)
+#   make test-slurm  the smoke DAG on a single-node SLURM cluster started here (root; docs/slurm.md)
 SHELL := /bin/bash
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 CORES ?= 2
+# A Snakemake profile under workflow/profiles/ (e.g. slurm) replaces --cores $(CORES) when set.
+PROFILE ?=
 STAMP := $(VENV)/.pplc-installed
 
-.PHONY: setup chromium reproduce test lint smoke report clean-results
+.PHONY: setup chromium reproduce test test-slurm lint smoke report clean-results
 
 setup: $(STAMP) chromium
 
@@ -38,10 +42,14 @@ $(STAMP): environment.txt scripts/install_minepy.sh pyproject.toml
 	touch $(STAMP); step "done"
 
 reproduce: setup
-	$(VENV)/bin/snakemake --cores $(CORES)
+	$(VENV)/bin/snakemake $(if $(PROFILE),--profile workflow/profiles/$(PROFILE),--cores $(CORES))
 
 test: lint
 	$(VENV)/bin/pytest -q
+
+# Not part of `make test`: starts (and stops) a SLURM cluster on this machine; see docs/slurm.md.
+test-slurm: setup
+	VENV=$(VENV) CORES=$(CORES) bash scripts/slurm/test_slurm.sh
 
 lint: setup
 	$(VENV)/bin/ruff check pplc tests benchmarks

@@ -55,6 +55,7 @@ IGNORED_FILES = ("mlflow.db", "*.tmp", ".snakemake*")
 TIMING_KEY = re.compile(
     r"(^|_)(seconds|secs?|time_s|wall(_s)?|elapsed(_s)?|fit_seconds|train_seconds|eval_seconds"
     r"|seconds_total|updates_per_second|steps_per_second)$"
+    r"|^seconds_"  # a timing named first: seconds_simulate, seconds_total
 )
 TIMING_NAMES = frozenset({"seconds", "duration"})
 TABLE_SEPARATORS = {".parquet": None, ".csv": ",", ".tsv": "\t"}

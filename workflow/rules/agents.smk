@@ -19,6 +19,9 @@ rule agent:
     wildcard_constraints:
         algo="td3|ddpg",
     threads: config["agents"]["threads"]
+    resources:
+        mem_mb=1500,
+        runtime=180,
     params:
         py=PY,
         cli=stage_args("agent", "agents/{algo}", checkpoint="cache/agents/{algo}"),
@@ -48,6 +51,9 @@ rule agents_compare:
     benchmark:
         out("benchmarks/agents_compare.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("agents-compare", "agents"),

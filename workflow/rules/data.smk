@@ -15,6 +15,9 @@ rule simulate:
     benchmark:
         out("benchmarks/simulate.tsv")
     threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=30,
     params:
         py=PY,
         cli=stage_args("simulate", "raw", seed=config["simulate"]["seed"]),
@@ -34,6 +37,9 @@ rule ingest:
     benchmark:
         out("benchmarks/ingest.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("ingest", "clean"),

@@ -18,6 +18,9 @@ rule dynamics:
     wildcard_constraints:
         arch="improved|conventional",
     threads: config["dynamics"]["threads"]
+    resources:
+        mem_mb=2000,
+        runtime=60,
     params:
         py=PY,
         cli=stage_args(
@@ -43,6 +46,9 @@ rule dynamics_compare:
     benchmark:
         out("benchmarks/dynamics_compare.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=10,
     params:
         py=PY,
         cli=stage_args("dynamics-compare", "dynamics"),

@@ -55,6 +55,9 @@ rule pi:
     benchmark:
         out("benchmarks/pi.tsv")
     threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("pi", "pi"),
@@ -84,6 +87,9 @@ rule evaluate:
     benchmark:
         out("benchmarks/evaluate.tsv")
     threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=60,
     params:
         py=PY,
         cli=stage_args("evaluate", "eval"),

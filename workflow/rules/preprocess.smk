@@ -18,6 +18,9 @@ rule screen:
     benchmark:
         out("benchmarks/screen.tsv")
     threads: config["screen"]["threads"]
+    resources:
+        mem_mb=1500,
+        runtime=60,
     params:
         py=PY,
         cli=stage_args("screen", "screen", cache="cache/screen"),
@@ -45,6 +48,9 @@ rule sdae:
     benchmark:
         out("benchmarks/sdae.tsv")
     threads: config["sdae"]["threads"]
+    resources:
+        mem_mb=1500,
+        runtime=30,
     params:
         py=PY,
         cli=stage_args("sdae", "sdae"),

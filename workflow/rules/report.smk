@@ -55,6 +55,9 @@ rule report:
     benchmark:
         out("benchmarks/report.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("report", "report", benchmarks="benchmarks"),

@@ -16,6 +16,9 @@ rule som:
     benchmark:
         out("benchmarks/som.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("som", "som"),
@@ -41,6 +44,9 @@ rule reward:
     benchmark:
         out("benchmarks/reward.tsv")
     threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("reward", "reward"),
