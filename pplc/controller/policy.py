@@ -37,6 +37,17 @@ from pplc.io import UserInputError
 POLICY_FORMAT = "pplc.policy"  # pplc.agents.stage.POLICY_FORMAT (not imported: that module is the stage)
 
 
+def load_policy(path) -> dict:
+    """A ``policy.pt`` of the agent stage (``torch.load(..., weights_only=True)``), its ``path`` added."""
+    import torch
+
+    policy = torch.load(path, map_location="cpu", weights_only=True)
+    if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
+        fmt = policy.get("format") if isinstance(policy, dict) else type(policy).__name__
+        raise UserInputError(f"not a policy file (format {fmt!r})", file=path)
+    return {**policy, "path": str(path)}
+
+
 class Controller(GuardedController):
     """A trained policy as a controller on raw rows (see the module docstring).
 
@@ -122,40 +133,70 @@ class Controller(GuardedController):
         plausible_margin: float = 0.25,
     ) -> Controller:
         """The controller from the files themselves (a workflow stage hands them in one by one)."""
+        return cls.for_policies(
+            [load_policy(policy_path)],
+            sdae_path,
+            channels_path,
+            report_path,
+            logs_path,
+            channel_names=channel_names,
+            safe_speed_m_min=safe_speed_m_min,
+            plausible_margin=plausible_margin,
+        )[0]
+
+    @classmethod
+    def for_policies(
+        cls,
+        policies,
+        sdae_path,
+        channels_path,
+        report_path,
+        logs_path,
+        *,
+        channel_names=None,
+        safe_speed_m_min: float | None = None,
+        plausible_margin: float = 0.25,
+    ) -> list[Controller]:
+        """One controller per loaded policy (:func:`load_policy`) of the same learned world.
+
+        The SDAE, the channel table, ingest's report and the guard's
+        statistics are read and fitted once; each controller gets its own
+        copy of the guard (a guard holds the state of one stream of rows).
+        """
         import pandas as pd
-        import torch
 
         from pplc.channels import read_channel_table
         from pplc.io import read_json
         from pplc.sdae.estimator import SDAE
 
-        policy = torch.load(policy_path, map_location="cpu", weights_only=True)
-        if not isinstance(policy, dict) or policy.get("format") != POLICY_FORMAT:
-            raise UserInputError(f"not a policy file (format {policy.get('format')!r})", file=policy_path)
         sdae = SDAE.load(sdae_path)
         action = read_channel_table(channels_path).action
-        if action != policy["action"].get("channel", action):
-            raise UserInputError(
-                f"the policy acts on '{policy['action']['channel']}', "
-                f"the channel table's action is '{action}'",
-                file=policy_path,
-            )
-        report = read_json(report_path)
-        timestamp = report.get("roles", {}).get("timestamp", "timestamp")
+        timestamp = read_json(report_path).get("roles", {}).get("timestamp", "timestamp")
         channels = list(dict.fromkeys(sdae.channels_))
         frame = pd.read_parquet(logs_path, columns=["split", "run", *channels])
         guard = RowGuard.fit(
             frame, sdae.channels_, CleaningParams.from_report(report_path), plausible_margin=plausible_margin
         )
-        return cls(
-            sdae,
-            policy,
-            guard,
-            channel_names=channel_names,
-            timestamp=timestamp,
-            action_channel=action,
-            safe_speed_m_min=safe_speed_m_min,
-        )
+        out = []
+        for policy in policies:
+            if action != policy["action"].get("channel", action):
+                raise UserInputError(
+                    f"the policy acts on '{policy['action']['channel']}', "
+                    f"the channel table's action is '{action}'",
+                    file=policy.get("path", "policy.pt"),
+                )
+            out.append(
+                cls(
+                    sdae,
+                    policy,
+                    RowGuard.from_dict(guard.to_dict()),
+                    channel_names=channel_names,
+                    timestamp=timestamp,
+                    action_channel=action,
+                    safe_speed_m_min=safe_speed_m_min,
+                )
+            )
+        return out
 
     # ---- the decision ------------------------------------------------------------
     def _restart(self) -> None:

@@ -98,15 +98,10 @@ def heldout_starts(world, horizon: int, n: int) -> np.ndarray:
 
 
 def load_policies(paths) -> list[dict]:
-    import torch
+    """Every policy file, in (algo, seed) order."""
+    from pplc.controller.policy import load_policy
 
-    out = []
-    for p in paths:
-        policy = torch.load(p, map_location="cpu", weights_only=True)
-        if policy.get("format") != "pplc.policy":
-            raise UserInputError("not a policy file of the agent stage", file=p)
-        out.append({**policy, "path": str(p)})
-    return sorted(out, key=lambda d: (d["algo"], d["seed"]))
+    return sorted((load_policy(p) for p in paths), key=lambda d: (d["algo"], d["seed"]))
 
 
 def summarise(trajectories, spec, horizons: dict[str, list[int]]) -> pd.DataFrame:
@@ -303,10 +298,10 @@ def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory
     ctrls = [("operator", -1, P.operator_controller)]
     if pi_factory:
         ctrls.append(("pi", -1, lambda st: P.row_controller(pi_factory(), st, CHANNEL_NAMES)))
-    for p in policies:
-        ctrl = Controller.from_files(
-            p["path"], inputs["sdae"], inputs["channels"], inputs["ingest_report"], inputs["logs"]
-        )
+    controllers = Controller.for_policies(
+        policies, inputs["sdae"], inputs["channels"], inputs["ingest_report"], inputs["logs"]
+    )
+    for p, ctrl in zip(policies, controllers):
         ctrls.append((p["algo"], int(p["seed"]), lambda st, c=ctrl: P.row_controller(c, st, CHANNEL_NAMES)))
     out = []
     for name, s, make in ctrls:
