@@ -12,7 +12,16 @@ import torch
 from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from pplc.agents.networks import Stack, backward, forward, init_mlp, policy_forward, policy_network
+from pplc.agents.networks import (
+    Stack,
+    backward,
+    critic_input,
+    forward,
+    forward_samples,
+    init_mlp,
+    policy_forward,
+    policy_network,
+)
 from pplc.agents.optim import Adam
 from pplc.agents.params import AgentParams, algorithm_defaults, resolve
 from pplc.agents.replay import PrioritizedReplay, ReplayBuffer
@@ -220,6 +229,23 @@ def test_hand_backward_matches_autograd_and_adam_matches_torch():
         ref.grad = grad.clone()
         theirs.step()
     torch.testing.assert_close(flat, ref.detach(), rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("hidden", [(8,), (16, 8)])
+def test_forward_samples_is_forward_on_the_repeated_states(hidden):
+    """M target actions per state: the split first layer and feature-major layers change only rounding."""
+    s, b, m, d, a, twins = 3, 5, 4, 6, 2, 2
+    gens = [torch.Generator().manual_seed(i) for i in range(s * twins)]
+    critic = Stack.of([init_mlp((d + a, *hidden, 1), g) for g in gens])
+    obs, act = torch.randn(s, b, d), torch.rand(s, b, m, a) * 2 - 1
+    got = forward_samples(critic.params, obs, act)
+    obs_m = obs.unsqueeze(2).expand(-1, -1, m, -1).reshape(s, b * m, d)
+    want = forward(critic.params, critic_input(obs_m, act.reshape(s, b * m, a), twins)).view(-1, b, m)
+    assert got.shape == (s * twins, b, m)
+    torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
+    # a sample's value is its own action's: permuting the samples permutes the values
+    perm = torch.tensor([2, 0, 3, 1])
+    torch.testing.assert_close(forward_samples(critic.params, obs, act[:, :, perm]), got[:, :, perm])
 
 
 def test_one_update_follows_the_losses_by_autograd():

@@ -104,6 +104,31 @@ def backward(params, inputs, dout, grads=None, need_input: bool = False):
     return dz
 
 
+def forward_samples(params: Sequence[torch.Tensor], obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+    """Q of M actions per state for every critic of a fused stack: ``(C·S, B, M)``.
+
+    ``obs`` ``(S, B, d)``, ``act`` ``(S, B, M, a)``; the same numbers as
+    :func:`forward` on the states repeated M times, cheaper: the first layer
+    splits as ``[s, a] W1 = s W_s + a W_a``, so its state part is computed once
+    per state, not per sample, and the layers run feature-major (``Wᵀ xᵀ``,
+    features by rows), where the single-output last layer is one fast product.
+    """
+    cs, d = params[0].shape[0], obs.shape[-1]
+    s, b, m, a = act.shape
+    reps = cs // s
+    w1 = params[0]
+    obs_t = obs.repeat(reps, 1, 1).transpose(1, 2)  # (C·S, d, B)
+    h = torch.baddbmm(params[1].transpose(1, 2), w1[:, :d].transpose(1, 2), obs_t)  # s W_s + b1: (C·S, H, B)
+    h = h.unsqueeze(-1).expand(-1, -1, -1, m).reshape(cs, -1, b * m)
+    act_t = act.repeat(reps, 1, 1, 1).view(cs, b * m, a).transpose(1, 2)  # (C·S, a, B·M)
+    h = torch.baddbmm(h, w1[:, d:].transpose(1, 2), act_t).relu_()  # + a W_a
+    for k in range(2, len(params), 2):
+        h = torch.baddbmm(params[k + 1].transpose(1, 2), params[k].transpose(1, 2), h)
+        if k < len(params) - 2:
+            h = h.relu_()
+    return h.view(cs, b, m)
+
+
 def critic_input(obs: torch.Tensor, act: torch.Tensor, n_critics: int) -> torch.Tensor:
     """``(C·S, B, d + a)``: each seed's (s, a) once per critic of the fused twin."""
     x = torch.cat((obs, act), -1)

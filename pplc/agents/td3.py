@@ -20,7 +20,15 @@ from __future__ import annotations
 
 import torch
 
-from pplc.agents.networks import Stack, backward, critic_input, forward, init_mlp, soft_update
+from pplc.agents.networks import (
+    Stack,
+    backward,
+    critic_input,
+    forward,
+    forward_samples,
+    init_mlp,
+    soft_update,
+)
 from pplc.agents.optim import Adam
 from pplc.agents.replay import PrioritizedReplay, ReplayBuffer
 
@@ -92,9 +100,8 @@ class Learner:
             s, b, m, a = noise.shape
             eps = self.sigma * noise  # (S, B, M, a)
             a2 = (a2.unsqueeze(2) + eps.clamp(-self.clip, self.clip)).clamp_(-1.0, 1.0)
-            obs_m = next_obs.unsqueeze(2).expand(-1, -1, m, -1).reshape(s, b * m, -1)
-            x = critic_input(obs_m, a2.view(s, b * m, a), self.n_critics)
-            q = forward(self.critic_target.params, x).view(-1, s, b, m).amin(0)  # min(Q1', Q2') per sample
+            q = forward_samples(self.critic_target.params, next_obs, a2)  # Q'_j(s', a'_m): (C·S, B, M)
+            q = q.view(-1, s, b, m).amin(0)  # min(Q1', Q2') per sample
             # SD3's density is that of the unclipped noise; its constant factor cancels in the weights
             log_density = -eps.square().sum(-1) / (2 * self.sigma**2) if self.importance else None
             v = softmax_operator(q, self.beta, log_density)
