@@ -1,4 +1,23 @@
-"""Training: K members in lock-step, Adam (eq. 10) or plain SGD, per-epoch checkpoints."""
+"""Training: the K members in one batched pass per step, Adam (eq. 10) or plain SGD, per-epoch checkpoints.
+
+Each member keeps what it had when the members trained one after another
+(``_Member``): its seeded initial weights, its own batch-order generator, its
+own optimiser, the shared cosine schedule. Only the arithmetic is batched: at
+every step member k's mini-batch ``x[perm_k[i:i+B]]`` goes through
+:class:`_Grouped`, all K nets as one network over their own parameters
+(channels-last features ``(B, H, W, K·C)``, one ``conv2d`` with ``groups=K``
+per layer, one soft pooling with a closed-form backward, :class:`_SoftPool`,
+the head as batched matrix products), and the loss is the *sum* of the
+members' mean losses, so each member's gradient is its own. The result equals
+K sequential trainings up to floating-point summation order
+(``tests/test_dynamics_batched.py``); the members stay ordinary ``CNNDynamics``
+throughout, so the checkpoint and ``model.pt`` hold them as before.
+
+The work per step is mostly memory-bound passes over the first block's
+activations (B·K × 7 × 7 × 64), not per-call overhead: batching alone gains
+little; the speed comes from fewer and cheaper passes (the pooling's
+closed-form backward, no two-axis reductions, its largest buffer reused).
+"""
 
 from __future__ import annotations
 
@@ -17,7 +36,7 @@ import torch.nn.functional as F
 from pplc import params as P
 from pplc.dynamics.data import WindowData
 from pplc.dynamics.model import DynamicsModel
-from pplc.dynamics.network import check_arch, make_net
+from pplc.dynamics.network import ConvBlock, SoftPool2d, check_arch, make_net, pooled_size
 from pplc.dynamics.params import HYPER_PARAMETERS, Params
 from pplc.io import atomic_path
 from pplc.seeding import torch_session
@@ -54,14 +73,140 @@ def lr_factor(step: int, total: int) -> float:
     return 0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * min(step, total) / max(1, total)))
 
 
-def forward_batched(net, x: torch.Tensor, a: torch.Tensor, bs: int = 8192) -> torch.Tensor:
-    with torch.inference_mode():
-        return torch.cat([net(x[i : i + bs], a[i : i + bs]) for i in range(0, len(x), bs)])
-
-
 def accuracy(pred: np.ndarray, true: np.ndarray, code_std: np.ndarray, tol: float) -> float:
     """Share of rows whose every code is within ``tol`` training stds of the truth."""
     return float(np.mean(np.all(np.abs(pred - true) <= tol * code_std, axis=1)))
+
+
+def _region_sums(v: torch.Tensor) -> torch.Tensor:
+    """(..., H', k, W', k, C) → (..., H', W', C) by adding strided slices (a two-axis ``sum``: ~8× slower)."""
+    rows = v[..., 0, :, :, :]
+    for i in range(1, v.shape[-4]):
+        rows = rows + v[..., i, :, :, :]
+    out = rows[..., 0, :]
+    for j in range(1, v.shape[-2]):
+        out = out + rows[..., j, :]
+    return out
+
+
+class _SoftPool(torch.autograd.Function):
+    """Soft pooling, eq. 9, of channels-last features (B, H, W, C): k × k regions, stride k, ceil mode.
+
+    ``SoftPool2d``'s ``Σ a e^a / Σ e^a`` per region (the exponent shifted by
+    each feature map's maximum, as there). Both sums come from ``buf`` (2, B,
+    H'k, W'k, C) holding ``e^a`` and ``a e^a`` inside a zero margin, which adds
+    nothing to either sum, so a region cut short by the edge pools only what it
+    has. The caller keeps ``buf`` from step to step (its margin stays zero),
+    which spares a fresh allocation of the largest activation per step; reusing
+    it while an older graph still needs it fails that graph's backward
+    (autograd's version check). The backward is the closed form ``∂y/∂a_i =
+    e_i (1 + a_i − y) / Σe``, i.e. ``e (c − c y) + (a e) c`` with ``c = g / Σe``
+    of the region: two passes where autograd through two average poolings
+    makes many.
+    """
+
+    @staticmethod
+    def forward(ctx, a: torch.Tensor, k: int, buf: torch.Tensor) -> torch.Tensor:
+        n, h, w, c = a.shape
+        e, ae = buf[0, :, :h, :w], buf[1, :, :h, :w]
+        torch.sub(a, a.flatten(1, 2).amax(1)[:, None, None], out=e).exp_()
+        torch.mul(a, e, out=ae)
+        sums = _region_sums(buf.view(2, n, buf.shape[2] // k, k, buf.shape[3] // k, k, c))
+        y = sums[1] / sums[0]
+        ctx.save_for_backward(buf, sums[0], y)
+        ctx.size = (h, w, k)
+        return y
+
+    @staticmethod
+    def backward(ctx, g: torch.Tensor):
+        buf, sum_e, y = ctx.saved_tensors
+        (h, w, k), (n, ho, wo, c) = ctx.size, y.shape
+        cg = (g / sum_e)[:, :, None, :, None]
+        e, ae = buf.view(2, n, ho, k, wo, k, c)
+        grad = torch.mul(e, cg - cg * y[:, :, None, :, None]).addcmul_(ae, cg)
+        return grad.view(n, ho * k, wo * k, c)[:, :h, :w], None, None
+
+
+class _Grouped:
+    """K ``CNNDynamics`` (equal hyper-parameters) as one differentiable network over their own weights.
+
+    ``_Grouped(nets)(x, a)`` with windows ``x`` (K, B, W, D), member k's in
+    ``x[k]``, and actions ``a`` (K, B) returns ``torch.stack([net(x[k], a[k]) for
+    k, net in enumerate(nets)])`` up to rounding, with the gradients landing in
+    each net's own parameters (concatenated per call: cheap next to the
+    activations). Features are channels-last (B, H, W, K·C), member k's
+    channels the k-th block, so each convolution (and bypass projection) is one
+    ``conv2d`` with ``groups=K``; max pooling (``conventional``) is the net's
+    own module, per channel.
+    """
+
+    def __init__(self, nets):
+        self.nets = list(nets)
+        self._buffers: dict[tuple, torch.Tensor] = {}
+
+    def _pool_buffer(self, i: int, h: torch.Tensor, k: int) -> torch.Tensor:
+        """Layer ``i``'s zero-margined soft-pooling buffer for features ``h``: kept per batch size in
+        training, fresh in inference (an inference tensor could not serve a later backward)."""
+        n, hh, ww, c = h.shape
+        shape = (2, n, pooled_size(hh, k, k) * k, pooled_size(ww, k, k) * k, c)
+        if not torch.is_grad_enabled():
+            return h.new_zeros(shape)
+        if (i, n) not in self._buffers:
+            self._buffers[i, n] = h.new_zeros(shape)
+        return self._buffers[i, n]
+
+    def _block(self, i: int, h: torch.Tensor) -> torch.Tensor:
+        """``ConvBlock`` i of every member: ``B(x) + tanh(conv(x))`` (Fig. 6), or ``tanh(conv(x))``."""
+        blocks = [net.features[i] for net in self.nets]
+        K, conv, x = len(blocks), blocks[0].conv, h.permute(0, 3, 1, 2)  # the NCHW view of channels-last
+        weight = torch.cat([b.conv.weight for b in blocks])
+        bias = torch.cat([b.conv.bias for b in blocks])
+        y = F.conv2d(x, weight, bias, padding=conv.padding, groups=K).tanh_().permute(0, 2, 3, 1)
+        if not blocks[0].residual:
+            return y.contiguous()
+        if blocks[0].bypass is None:
+            return y + h
+        bypass = torch.cat([b.bypass.weight for b in blocks])
+        if conv.in_channels == 1:  # projecting one channel is scaling it: no convolution, no copy
+            c = conv.out_channels
+            return torch.addcmul(y.view(*y.shape[:3], K, c), h.unsqueeze(-1), bypass.view(K, c)).flatten(3)
+        return y + F.conv2d(x, bypass, groups=K).permute(0, 2, 3, 1)
+
+    def __call__(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        K, n = x.shape[:2]
+        h = x.permute(1, 2, 3, 0).contiguous()  # (B, W, D, K): one input channel per member
+        for i, mod in enumerate(self.nets[0].features):
+            if isinstance(mod, ConvBlock):
+                h = self._block(i, h)
+            elif isinstance(mod, SoftPool2d):
+                if mod.stride != mod.kernel_size:
+                    raise ValueError(f"the batched training pools with stride = kernel only, not {mod}")
+                h = _SoftPool.apply(h, mod.kernel_size, self._pool_buffer(i, h, mod.kernel_size))
+            else:
+                h = mod(h.permute(0, 3, 1, 2)).permute(0, 2, 3, 1).contiguous()
+        ho, wo = h.shape[1:3]
+        f = h.view(n, ho, wo, K, -1).permute(3, 0, 4, 1, 2).reshape(K, n, -1)  # each net's (C, H, W) order
+        f = torch.cat([f, a.unsqueeze(-1)], dim=-1)
+        z = self._linear(0, f).tanh()
+        return self._linear(2, z)
+
+    def _linear(self, i: int, f: torch.Tensor) -> torch.Tensor:
+        """Head layer ``i`` of every member on its own rows: (K, B, in) → (K, B, out)."""
+        layers = [net.head[i] for net in self.nets]
+        weight, bias = torch.stack([m.weight for m in layers]), torch.stack([m.bias for m in layers])
+        return torch.baddbmm(bias.unsqueeze(1), f, weight.mT)
+
+    def predict(self, x: torch.Tensor, a: torch.Tensor, bs: int = 256) -> torch.Tensor:
+        """Every member on the same windows (B, W, D), (B,) → (K, B, D), in chunks, no gradients."""
+        K = len(self.nets)
+        with torch.inference_mode():
+            return torch.cat(
+                [
+                    self(x[None, i : i + bs].expand(K, -1, -1, -1), a[None, i : i + bs].expand(K, -1))
+                    for i in range(0, len(x), bs)
+                ],
+                dim=1,
+            )
 
 
 class _Member:
@@ -90,34 +235,50 @@ class _Member:
         self.opt.load_state_dict(d["opt"])
         self.gen.set_state(d["gen"])
 
-    def train_epoch(self, x, a, y, batch_size: int, step0: int, total: int) -> float:
-        """One pass in a fresh random order; the mean training loss (MSE of the normalised Δ)."""
-        self.net.train()
-        n = x.shape[0]
-        perm = torch.randperm(n, generator=self.gen)
-        loss_sum, step = 0.0, step0
-        for i in range(0, n, batch_size):
-            idx = perm[i : i + batch_size]
-            for g in self.opt.param_groups:
-                g["lr"] = self.base_lr * lr_factor(step, total)
-            loss = F.mse_loss(self.net(x[idx], a[idx]), y[idx])
+    def set_lr(self, factor: float) -> None:
+        for g in self.opt.param_groups:
+            g["lr"] = self.base_lr * factor
+
+    def diverged(self, loss: torch.Tensor) -> FloatingPointError:
+        name = "sgd_lr" if isinstance(self.opt, torch.optim.SGD) else "lr"
+        return FloatingPointError(f"training diverged (loss {loss.item()}); lower {name}")
+
+
+def _train_epoch(members, net: _Grouped, x, a, y, batch_size: int, step0: int, total: int) -> np.ndarray:
+    """One pass of every member in its own fresh random order; each member's mean training loss.
+
+    The loss (MSE of the normalised Δ) is the *sum* of the members' mean
+    losses, so each member's gradient is that of its own loss alone.
+    """
+    n = x.shape[0]
+    perms = torch.stack([torch.randperm(n, generator=m.gen) for m in members])
+    loss_sum = torch.zeros(len(members), dtype=torch.float64)
+    for step, i in enumerate(range(0, n, batch_size), start=step0):
+        idx = perms[:, i : i + batch_size]
+        for m in members:
+            m.set_lr(lr_factor(step, total))
+        losses = (net(x[idx], a[idx]) - y[idx]).square().mean((1, 2))
+        for m, loss in zip(members, losses):
             if not torch.isfinite(loss):
-                name = "sgd_lr" if isinstance(self.opt, torch.optim.SGD) else "lr"
-                raise FloatingPointError(f"training diverged (loss {loss.item()}); lower {name}")
-            self.opt.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt.step()
-            loss_sum += loss.item() * len(idx)
-            step += 1
-        self.net.eval()
-        return loss_sum / n
+                raise m.diverged(loss)
+            m.opt.zero_grad(set_to_none=True)
+        losses.sum().backward()
+        for m in members:
+            m.opt.step()
+        loss_sum += losses.detach().double() * idx.shape[1]
+    return (loss_sum / n).numpy()
+
+
+#: In the key of a checkpoint: one of the earlier, sequential training is not resumed (it would match
+#: an uninterrupted run only within rounding).
+_SCHEME = "batched-1"
 
 
 def _fingerprint(arch, hp, seed, data: WindowData) -> str:
-    """What a checkpoint must match: data, training parameters, seed (not the rollout settings)."""
+    """What a checkpoint must match: scheme, data, training parameters, seed (not the rollout settings)."""
     hp = {k: v for k, v in hp.items() if k not in ("rollout_starts", "horizons")}
     h = hashlib.sha256(
-        json.dumps([arch, hp, int(seed), data.window, data.code_columns], sort_keys=True).encode()
+        json.dumps([_SCHEME, arch, hp, int(seed), data.window, data.code_columns], sort_keys=True).encode()
     )
     for a in (data.codes, data.actions, data.train, data.test):
         h.update(np.ascontiguousarray(a).tobytes())
@@ -136,11 +297,11 @@ def fit_dynamics(
 ) -> tuple[DynamicsModel, list[dict]]:
     """Train ``arch`` on the training windows of ``data``; return the model and one history row per epoch.
 
-    All K members train in lock-step (epoch e of every member, then epoch e+1),
-    so each epoch has an ensemble score as well. The held-out windows are only
+    All K members train in one batched pass per step (module docstring), so
+    each epoch has an ensemble score as well. The held-out windows are only
     *monitored* (``val_loss``, ``val_accuracy``): nothing is chosen by them.
     ``checkpoint`` (a path): written after every epoch; when it exists and
-    matches data, parameters and seed, training resumes after its last epoch
+    matches data, parameters, seed and scheme, training resumes after its last epoch
     (bit-identical to an uninterrupted run). It is left in place; the caller
     removes it when done.
     """
@@ -178,20 +339,18 @@ def fit_dynamics(
                 if log is not None:
                     log(f"dynamics {arch}: resuming from {ckpt.name} after epoch {start}")
             elif log is not None:
-                log(f"dynamics {arch}: ignoring {ckpt.name}: other data, parameters or seed")
+                log(f"dynamics {arch}: ignoring {ckpt.name}: other data, parameters, seed or training scheme")
         t0 = time.perf_counter() - elapsed0
+        net = _Grouped([m.net for m in members])
         for epoch in range(start + 1, epochs + 1):
-            losses, vlosses, vaccs, outs = [], [], [], []
-            for m in members:
-                losses.append(m.train_epoch(x_tr, a_tr, y_tr, bs, (epoch - 1) * steps_per_epoch, total))
-                if has_val:
-                    out = forward_batched(m.net, x_te, a_te)
-                    outs.append(out)
-                    vlosses.append(float(F.mse_loss(out, y_te)))
-                    vaccs.append(accuracy(to_codes(out), true_te, st["code_std"], tol))
+            step0 = (epoch - 1) * steps_per_epoch
+            losses = _train_epoch(members, net, x_tr, a_tr, y_tr, bs, step0, total)
             row = {"epoch": epoch, "train_loss": float(np.mean(losses))}
             if has_val:
-                ens = torch.stack(outs).mean(0)
+                outs = net.predict(x_te, a_te)
+                vlosses = [float(F.mse_loss(out, y_te)) for out in outs]
+                vaccs = [accuracy(to_codes(out), true_te, st["code_std"], tol) for out in outs]
+                ens = outs.mean(0)
                 row.update(
                     val_loss=float(np.mean(vlosses)),
                     val_accuracy=float(np.mean(vaccs)),
@@ -221,6 +380,7 @@ def fit_dynamics(
                     + (ens_txt if K > 1 else "")
                     + f" [{row['seconds']:.0f} s]"
                 )
+        del net  # its pooling buffers, before the evaluation below
     low, high = data.action_range
     meta = {
         "arch": arch,

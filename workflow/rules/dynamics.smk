@@ -19,7 +19,7 @@ rule dynamics:
         arch="improved|conventional",
     threads: config["dynamics"]["threads"]
     resources:
-        mem_mb=2000,
+        mem_mb=3500,
         runtime=60,
     params:
         py=PY,
