@@ -55,7 +55,7 @@ reward: {}
 
 dynamics:
   archs: [improved, conventional]
-  threads: 1
+  threads: 2
   epochs: 15
   ensemble: 5
 

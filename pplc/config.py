@@ -7,7 +7,7 @@ memory from those dataclasses, so validation needs no file from the
 repository (a non-editable install works); ``workflow/schemas/*.schema.yaml``
 are the same schema written out for Snakemake's report and readers::
 
-    python -m pplc.config          # rewrites workflow/schemas/config.schema.yaml
+    python -m pplc.config > workflow/schemas/config.schema.yaml   # rewrites it
 
 and ``tests/test_config.py`` keeps the files and the dataclasses in sync.
 Snakemake validates the config at start-up through :func:`validate_config`

@@ -22,7 +22,12 @@ class Params:
     archs: tuple[Literal["improved", "conventional"], ...] = param(
         ARCHS, "Architectures trained and compared.", min_items=1, unique_items=True, job=False
     )
-    threads: int = param(1, "Torch threads per job (both archs train side by side).", minimum=1, job=False)
+    threads: int = param(
+        2,
+        "Torch threads of the improved ensemble's job (the agents wait for it); the conventional one has 1.",
+        minimum=1,
+        job=False,
+    )
     epochs: int = param(15, "Passes over the training windows, every member.", minimum=1)
     batch_size: int = param(256, "Mini-batch size.", minimum=1)
     lr: float = param(0.003, "Adam step size (eq. 10), improved.", exclusive_minimum=0)

@@ -18,6 +18,7 @@ rule agent:
         out("benchmarks/agent_{algo}.tsv")
     wildcard_constraints:
         algo="td3|ddpg",
+    priority: lambda wildcards: PRIORITY.get(wildcards.algo, 0)
     threads: config["agents"]["threads"]
     resources:
         mem_mb=1500,

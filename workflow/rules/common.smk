@@ -27,6 +27,15 @@ CONFIG_HASH = config_hash(config)
 USE_PLANT = config["data"] == "plant"
 SEEDS = config["agents"]["seeds"]
 ALGOS = config["agents"]["algos"]
+# The study's critical path is simulate, ingest, screen, sdae, the improved ensemble, TD3 (the
+# longest job), the evaluation and the report. Where Snakemake has more ready jobs than cores,
+# it starts the higher priority first: the short SOM and reward jobs that the agents wait for,
+# then the improved ensemble (on both cores) before the conventional model, and TD3 before
+# DDPG; the conventional model then trains beside TD3 once DDPG is done.
+PRIORITY = {"som": 3, "reward": 3, "improved": 2, "td3": 2, "ddpg": 1, "evaluate": 1}
+# The PI fit takes the action map of a policy (every policy has the world's): that of the
+# shorter job, so the fit runs while TD3 is still training.
+PI_POLICY_ALGO = "ddpg" if "ddpg" in ALGOS else ALGOS[0]
 
 
 def out(path):

@@ -17,7 +17,9 @@ rule dynamics:
         out("benchmarks/dynamics_{arch}.tsv")
     wildcard_constraints:
         arch="improved|conventional",
-    threads: config["dynamics"]["threads"]
+    priority: lambda wildcards: PRIORITY.get(wildcards.arch, 0)
+    # the agents wait for the improved ensemble: it gets the configured threads
+    threads: lambda wildcards: config["dynamics"]["threads"] if wildcards.arch == "improved" else 1
     resources:
         mem_mb=3500,
         runtime=60,

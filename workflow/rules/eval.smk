@@ -47,7 +47,7 @@ rule pi:
         reward=out("reward/spec.json"),
         channels=out("clean/channels.csv"),
         report=out("clean/report.json"),
-        policy=out(f"agents/{ALGOS[0]}/seed{SEEDS[0]}/policy.pt"),
+        policy=out(f"agents/{PI_POLICY_ALGO}/seed{SEEDS[0]}/policy.pt"),
     output:
         controller=out("pi/controller.json"),
     log:
@@ -86,6 +86,7 @@ rule evaluate:
         out("logs/evaluate.log"),
     benchmark:
         out("benchmarks/evaluate.tsv")
+    priority: PRIORITY["evaluate"]
     threads: 1
     resources:
         mem_mb=2000,

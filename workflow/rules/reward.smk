@@ -15,6 +15,7 @@ rule som:
         out("logs/som.log"),
     benchmark:
         out("benchmarks/som.tsv")
+    priority: PRIORITY["som"]
     threads: 1
     resources:
         mem_mb=1000,
@@ -43,6 +44,7 @@ rule reward:
         out("logs/reward.log"),
     benchmark:
         out("benchmarks/reward.tsv")
+    priority: PRIORITY["reward"]
     threads: 1
     resources:
         mem_mb=1000,

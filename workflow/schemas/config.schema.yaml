@@ -397,8 +397,9 @@ properties:
       threads:
         type: integer
         minimum: 1
-        default: 1
-        description: Torch threads per job (both archs train side by side).
+        default: 2
+        description: Torch threads of the improved ensemble's job (the agents wait for it); the conventional
+          one has 1.
       epochs:
         type: integer
         minimum: 1
