@@ -74,5 +74,6 @@ pi: {}
 # 500 s and 1 h on the plant, and the step responses that tell how far the model holds.
 evaluate:
   starts: 20
+  threads: 2
   horizon_s: 500
   long_horizon_s: 3600

@@ -138,3 +138,26 @@ def test_plant_replay_restores_the_log_state_and_every_controller_meets_the_same
     np.testing.assert_allclose(a.setpoint_m_min, sim.logs.iloc[101:151, cv_col].to_numpy(), atol=1e-4)
     c = run_controller(plant, starts[0], lambda obs, t: 14.0, 50, 25.0, {"controller": "const"})
     assert not np.array_equal(a.h, c.h)
+
+
+def test_plant_rollouts_in_forked_workers_equal_those_in_process():
+    """map_forked: results in task order, the same trajectories whatever ran before in the worker."""
+    from pplc.evaluate.plant import operator_controller, replay, run_controller
+    from pplc.evaluate.stage import map_forked
+    from pplc.plant.params import PlantParams
+
+    plant, starts = replay(PlantParams(), 3, [60, 120, 200], warmup=5)
+    ctrls = [operator_controller, lambda st: lambda obs, t: 14.0, lambda st: lambda obs, t: 6.0 + t % 7]
+
+    def task(i):
+        return [run_controller(plant, st, ctrls[i](st), 40, 25.0, {"i": i}) for st in starts]
+
+    serial = map_forked(task, len(ctrls), workers=1)
+    forked = map_forked(task, len(ctrls), workers=2)
+    assert [[tr.meta["i"] for tr in trs] for trs in forked] == [[0] * 3, [1] * 3, [2] * 3]
+    for a_trs, b_trs in zip(serial, forked, strict=True):
+        for a, b in zip(a_trs, b_trs, strict=True):
+            np.testing.assert_array_equal(a.h, b.h)
+            np.testing.assert_array_equal(a.setpoint_m_min, b.setpoint_m_min)
+            np.testing.assert_array_equal(a.production_m3_h, b.production_m3_h)
+    assert not np.array_equal(forked[1][0].h, forked[2][0].h)  # the controllers do differ

@@ -77,7 +77,9 @@ class AgentParams:
     )
     smoothing: bool | None = param(None, "Target policy smoothing; null: the algorithm's (td3 on, ddpg off).")
     checkpoint_every: int = param(
-        20, "Episodes between checkpoints (results do not depend on it).", minimum=1
+        50,
+        "Episodes between checkpoints (results do not depend on it; each writes the replay buffers).",
+        minimum=1,
     )
     log_every: int = param(10, "Episodes between progress lines.", minimum=1)
 

@@ -85,6 +85,12 @@ class Params:
         config="agents.rate_limit_percentile",
     )
     plant: PlantParams = section(PlantParams, "The embedded dredger (the plant: section).", config="plant")
+    threads: int = param(
+        2,
+        "Processes of the plant rollouts (the rule's threads; one controller per task).",
+        minimum=1,
+        job=False,
+    )
 
 
 def heldout_starts(world, horizon: int, n: int) -> np.ndarray:
@@ -182,7 +188,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     from pplc.envs.vector import LearnedDredgerVectorEnv
     from pplc.evaluate import figures, learned
 
-    torch.set_num_threads(max(1, threads))
+    torch.set_num_threads(1)  # the plant rollouts run in ``threads`` processes, one torch thread each
     t_start = time.perf_counter()
     outdir = Path(outdir)
     world = load_world(inputs)
@@ -228,7 +234,9 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
             params.plant, int(plant_summary["seed"]), _plant_second(world, starts), params.warmup_s
         )
         log(f"evaluate: plant replayed to {len(pstarts)} starts ({time.perf_counter() - t_start:.0f} s)")
-        trajectories += _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory, log)
+        trajectories += _plant_rollouts(
+            inputs, params, plant, starts, pstarts, policies, pi_factory, log, workers=threads
+        )
         log(f"evaluate: plant done ({time.perf_counter() - t_start:.0f} s)")
         validity_df = _validity(world, params, plant, starts, pstarts, amap, env_kw)
         log(f"evaluate: validity done ({time.perf_counter() - t_start:.0f} s)")
@@ -289,7 +297,13 @@ def _plant_second(world, rows) -> np.ndarray:
     return ((ts - pd.Timestamp(LOG_START)) // pd.Timedelta(seconds=1)).to_numpy().astype(int)
 
 
-def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory, log):
+def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory, log, workers: int = 1):
+    """Every controller from every start on the plant, controller by controller in ``workers`` processes.
+
+    Each rollout restores the plant from its start's snapshot and resets its
+    controller, so a controller's trajectories do not depend on which ran
+    before it, nor in which process: the result is the same for any ``workers``.
+    """
     from pplc.controller import Controller
     from pplc.evaluate import plant as P
     from pplc.plant.instruments import CHANNEL_NAMES
@@ -303,16 +317,49 @@ def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory
     )
     for p, ctrl in zip(policies, controllers):
         ctrls.append((p["algo"], int(p["seed"]), lambda st, c=ctrl: P.row_controller(c, st, CHANNEL_NAMES)))
-    out = []
-    for name, s, make in ctrls:
-        t0 = time.perf_counter()
+
+    def controller_rollouts(i: int):
+        name, s, make = ctrls[i]
+        t0, out = time.perf_counter(), []
         for row, st in zip(starts, pstarts):
             meta = {"controller": name, "seed": s, "env": "plant", "log_row": int(row)}
             tr = P.run_controller(plant, st, make(st), params.long_horizon_s, max_sp, meta)
             tr.meta["start"] = int(row)  # the codes row, as in the learned env
             out.append(tr)
-        log(f"evaluate: plant {name} seed {s}: {len(starts)} starts in {time.perf_counter() - t0:.0f} s")
+        return out, time.perf_counter() - t0
+
+    out = []
+    for (name, s, _), (trs, secs) in zip(ctrls, map_forked(controller_rollouts, len(ctrls), workers)):
+        log(f"evaluate: plant {name} seed {s}: {len(starts)} starts in {secs:.0f} s")
+        out += trs
     return out
+
+
+_TASK = None  # the function the forked workers of map_forked call (inherited, never pickled)
+
+
+def _run_task(i: int):
+    return _TASK(i)
+
+
+def map_forked(fn, n: int, workers: int) -> list:
+    """``[fn(0), ..., fn(n - 1)]``, in ``workers`` forked processes when more than one.
+
+    Forked, the workers inherit ``fn`` with everything it closes over (the
+    plant, its snapshots, the loaded controllers): nothing is pickled on the
+    way in, only the results come back, in order.
+    """
+    global _TASK
+    if workers <= 1 or n <= 1:
+        return [fn(i) for i in range(n)]
+    import multiprocessing
+
+    _TASK = fn
+    try:
+        with multiprocessing.get_context("fork").Pool(min(workers, n)) as pool:
+            return pool.map(_run_task, range(n), chunksize=1)
+    finally:
+        _TASK = None
 
 
 def _validity(world, params, plant, starts, pstarts, amap, env_kw):

@@ -87,7 +87,7 @@ rule evaluate:
     benchmark:
         out("benchmarks/evaluate.tsv")
     priority: PRIORITY["evaluate"]
-    threads: 1
+    threads: config["evaluate"]["threads"]
     resources:
         mem_mb=2000,
         runtime=60,

@@ -626,8 +626,9 @@ properties:
       checkpoint_every:
         type: integer
         minimum: 1
-        default: 20
-        description: Episodes between checkpoints (results do not depend on it).
+        default: 50
+        description: Episodes between checkpoints (results do not depend on it; each writes the replay
+          buffers).
       log_every:
         type: integer
         minimum: 1
@@ -804,3 +805,8 @@ properties:
         default: null
         description: 'Discharge pipe diameter for eq. 1 in the learned env; null: the plant''s (unknown
           for own logs).'
+      threads:
+        type: integer
+        minimum: 1
+        default: 2
+        description: Processes of the plant rollouts (the rule's threads; one controller per task).
