@@ -28,8 +28,9 @@ What is ignored, and why: what differs between any two runs even when the result
   ``benchmarks/`` (Snakemake benchmark TSVs: timings), ``logs/`` (job logs), ``.snakemake*``
   (Snakemake bookkeeping), any ``cache/`` folder and ``*.tmp`` (scratch); more with ``--ignore GLOB``
   (matched against the relative path and against the file or folder name);
-* keys of JSON and ``.pt`` dicts and table columns whose name is a timing (see ``TIMING_KEY``:
-  ``seconds``, ``fit_seconds``, ``wall_s``, ``elapsed``, ``duration``, ``steps_per_second``, ...);
+* keys of JSON and ``.pt`` dicts and table columns whose whole name is a timing (see ``TIMING_KEY``:
+  ``seconds``, ``fit_seconds``, ``wall_s``, ``elapsed``, ``duration``, ``steps_per_second``, ...;
+  not a fact counted in seconds such as ``blocked_seconds``);
   more with ``--ignore-key NAME`` (a name or a glob).
 
 Exit status: 0 equal (within tolerance), 1 different, 2 bad usage (e.g. a folder that does not exist).
@@ -52,9 +53,11 @@ from typing import Any
 
 IGNORED_DIRS = ("mlartifacts", ".mlflow", "benchmarks", "logs", "cache", ".snakemake*")
 IGNORED_FILES = ("mlflow.db", "*.tmp", ".snakemake*")
+# Whole names only: a fact measured in seconds (blocked_seconds, alarm_seconds_vacuum,
+# forced_stop_seconds_total) is a result, not a timing, and must be compared.
 TIMING_KEY = re.compile(
-    r"(^|_)(seconds|secs?|time_s|wall(_s)?|elapsed(_s)?|fit_seconds|train_seconds|eval_seconds"
-    r"|seconds_total|updates_per_second|steps_per_second)$"
+    r"^(secs?|time_s|wall(_s)?|elapsed(_s)?|(wall|fit|train|eval)_seconds"
+    r"|(seed_)?(updates|steps)_per_s(econd)?)$"
     r"|^seconds_"  # a timing named first: seconds_simulate, seconds_total
 )
 TIMING_NAMES = frozenset({"seconds", "duration"})

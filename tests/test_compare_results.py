@@ -163,3 +163,14 @@ def test_missing_folder_is_a_usage_error(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.startswith("error: ") and len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr and proc.stdout == ""
+
+
+def test_a_fact_counted_in_seconds_is_compared_not_ignored_as_a_timing(trees):
+    a, b = trees
+    for root, blocked in ((a, 120), (b, 121)):
+        write_json(
+            root / "raw" / "summary.json", {"seconds_simulate": float(blocked), "blocked_seconds": blocked}
+        )
+    proc = run(a, b)
+    assert proc.returncode == 1, proc.stdout
+    assert "blocked_seconds" in proc.stdout and "seconds_simulate" not in proc.stdout
