@@ -320,11 +320,22 @@ def fit_power(hours: list[float], times: list[float]) -> tuple[float, float] | N
 
 
 def growth(hours: list[float], times: list[float], target: float) -> dict:
+    """The fit over every length, and the local exponent between the two longest lengths.
+
+    Fixed start-up costs flatten the fit at short lengths; the last pair shows how a
+    stage grows where the rows dominate, so its extrapolation is the one to read.
+    """
+    out = {k: math.nan for k in ("exponent", "extrapolated", "exponent_last", "extrapolated_last")}
     fit = fit_power(hours, times)
-    if fit is None:
-        return {"exponent": math.nan, "extrapolated": math.nan}
-    a, b = fit
-    return {"exponent": b, "extrapolated": math.exp(a + b * math.log(target))}
+    if fit is not None:
+        a, b = fit
+        out.update(exponent=b, extrapolated=math.exp(a + b * math.log(target)))
+    order = sorted(range(len(hours)), key=lambda i: hours[i])[-2:]
+    last = fit_power([hours[i] for i in order], [times[i] for i in order]) if len(order) == 2 else None
+    if last is not None:
+        a, b = last
+        out.update(exponent_last=b, extrapolated_last=math.exp(a + b * math.log(target)))
+    return out
 
 
 # ------------------------------------------------------------------ printing
@@ -342,7 +353,7 @@ def fmt_s(t: float | None) -> str:
 
 def print_table(title: str, names: list[str], rows: dict[str, dict], hours: list[float], target: float):
     name_w = max(len(n) for n in names) + 1
-    cols = [f"{h:g} h" for h in hours] + ["b", f"{target:g} h est."]
+    cols = [f"{h:g} h" for h in hours] + ["b", f"{target:g} h est.", "b last", f"{target:g} h last"]
     print(f"\n{title}")
     print(f"{'stage':<{name_w}}" + "".join(f"{c:>10}" for c in cols))
     for name in names:
@@ -353,6 +364,9 @@ def print_table(title: str, names: list[str], rows: dict[str, dict], hours: list
         b = row["exponent"]
         cells.append("n/a" if not math.isfinite(b) else f"{b:.2f}")
         cells.append(fmt_s(row["extrapolated"]))
+        b_last = row["exponent_last"]
+        cells.append("n/a" if not math.isfinite(b_last) else f"{b_last:.2f}")
+        cells.append(fmt_s(row["extrapolated_last"]))
         print(f"{name:<{name_w}}" + "".join(f"{c:>10}" for c in cells))
 
 
@@ -484,6 +498,8 @@ def bench(args) -> int:
             result_growth.setdefault(name, {})[metric] = {
                 "exponent": row["exponent"],
                 "extrapolated_s": row["extrapolated"],
+                "exponent_last_two": row["exponent_last"],
+                "extrapolated_last_two_s": row["extrapolated_last"],
             }
 
     print(
@@ -492,6 +508,8 @@ def bench(args) -> int:
         + (" (one length: no fit)." if len(hours) < 2 else ".")
         + " Every job pays a fixed start-up (interpreter, torch import: a few seconds), which"
         " flattens b at short lengths; wall 's' also carries the contention of jobs run side by side."
+        " 'b last' is the exponent between the two longest lengths, where the rows dominate, and"
+        f" '{target:g} h last' extrapolates that: the estimate to read for a longer log."
     )
     print(
         f"TOTAL is the CPU-serial cost (every stage one after another); the whole invocation ran "
