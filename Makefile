@@ -25,20 +25,24 @@ chromium:
 	      { apt-get update -qq && apt-get install -y -qq chromium >/dev/null; } || { echo "setup: FAILED at step: apt-get install chromium" >&2; exit 1; }; \
 	    else echo "setup: no chromium; install it (Debian/Ubuntu: sudo apt-get install chromium) or set CHROMIUM=/path/to/chrome"; fi; }
 
-# Re-run the install whenever the pinned requirements or the build script change.
-$(STAMP): environment.txt scripts/install_minepy.sh pyproject.toml
+# Re-run the install whenever the pinned requirements or the build script change. The offline RL
+# baselines (d3rlpy, minari) go in with --no-deps: d3rlpy pins an older gymnasium (docs/offline.md).
+$(STAMP): environment.txt environment-nodeps.txt scripts/install_minepy.sh pyproject.toml
 	@set -e; \
 	step() { echo "setup: $$1"; }; \
 	fail() { echo "setup: FAILED at step: $$1" >&2; exit 1; }; \
 	if [ ! -x $(PY) ]; then step "creating $(VENV) with $(PYTHON)"; $(PYTHON) -m venv $(VENV) || fail "create venv"; fi; \
 	step "installing pinned requirements (environment.txt)"; \
 	$(PY) -m pip install -q --disable-pip-version-check -r environment.txt || fail "pip install -r environment.txt"; \
+	step "installing the offline RL baselines without their dependencies (environment-nodeps.txt)"; \
+	$(PY) -m pip install -q --disable-pip-version-check --no-deps -r environment-nodeps.txt \
+	  || fail "pip install --no-deps -r environment-nodeps.txt"; \
 	step "building minepy from its sdist"; \
 	bash scripts/install_minepy.sh $(VENV) || fail "minepy build"; \
 	step "installing the pplc package (editable)"; \
 	$(PY) -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e . >$(VENV)/pip-editable.log 2>&1 \
 	  || { cat $(VENV)/pip-editable.log; fail "pip install -e ."; }; \
-	$(PY) -c "import torch, minepy, mlflow, snakemake, pplc" || fail "import check"; \
+	$(PY) -c "import torch, minepy, mlflow, snakemake, pplc, d3rlpy, minari" || fail "import check"; \
 	touch $(STAMP); step "done"
 
 reproduce: setup

@@ -21,6 +21,8 @@ STAGE_MODULES: dict[str, str] = {
     "dynamics-compare": "pplc.dynamics.compare",
     "agent": "pplc.agents.stage",
     "agents-compare": "pplc.agents.compare",
+    "offline-dataset": "pplc.offline.dataset",
+    "offline-agent": "pplc.offline.stage",
     "pi": "pplc.controller.stage",
     "evaluate": "pplc.evaluate.stage",
     "report": "pplc.report.stage",
