@@ -23,7 +23,11 @@ encoding, decoding, loss):
   ``m ~ Bernoulli(1 − mask_fraction)`` (:meth:`SDAE._corrupt`);
 - eq. 6, encoding ``y = tanh(W h̃ + b)`` (linear for the code layer);
 - eq. 7, decoding ``z = tanh(W' y + b')`` (linear for the output layer);
-- eq. 8, the reconstruction loss ``L = ‖z − h‖²`` against the *clean* input.
+- eq. 8, the reconstruction loss ``L = ‖z − h‖²`` against the *clean* input;
+  optionally weighted, ``L = Σ_rows s_n Σ_channels c_k (z_nk − h_nk)² / (Σ s_n · Σ c_k)``,
+  with channel weights ``c`` (``channel_weights``: the channels the reward reads
+  weigh more) and row weights ``s`` (``fit(..., sample_weight=...)``: rows near
+  the safety limits weigh more). All ones is the source's plain loss.
 
 Training, with ``x`` the channels standardised by the training rows' mean and
 standard deviation, and ``h₀ = x``:
@@ -37,7 +41,9 @@ standard deviation, and ``h₀ = x``:
    of ``x``: ``min ‖dec(enc(x̃)) − x‖²``, Adam, cosine-decayed learning rate.
 
 Losses are mean squared errors in standardised units, so every channel weighs
-the same. Nothing is selected on held-out data: ``fit(X, X_val)`` only
+the same unless ``channel_weights`` says otherwise (the weights reach the layers
+that output channels: the first pre-trained pair and the fine-tuning). Nothing
+is selected on held-out data: ``fit(X, X_val)`` only
 *reports* the clean reconstruction loss on ``X_val`` per epoch (the curve).
 
 Table 1 reports MAE, RMSE, R² and EVS (eq. 25-28, ``pplc.metrics``) of the
@@ -107,6 +113,15 @@ class _Stack(nn.Module):
         return self.decode(self.encode(x))
 
 
+def _weighted_mse(z: torch.Tensor, h: torch.Tensor, row_w, col_w) -> torch.Tensor:
+    """Eq. 8 as a mean over the batch: plain, or with row and channel weights (each of mean 1 overall)."""
+    err = (z - h) ** 2
+    if row_w is None and col_w is None:
+        return torch.mean(err)  # the source's loss, in the order it always summed
+    per_row = (err * col_w).mean(1) if col_w is not None else err.mean(1)
+    return per_row.mean() if row_w is None else (per_row * row_w).sum() / row_w.sum()
+
+
 # --------------------------------------------------------------------------- #
 # the estimator
 # --------------------------------------------------------------------------- #
@@ -122,6 +137,8 @@ class SDAE:
     pretrain_epochs : epochs of greedy pre-training per layer (0 skips it).
     finetune_epochs : epochs of end-to-end fine-tuning.
     batch_size, lr, weight_decay : Adam's mini-batch size, step size, L2 penalty.
+    channel_weights : one weight per input channel in eq. 8 (``None``: all 1,
+        the source's plain loss); normalised to mean 1.
     seed : seeds initialisation, shuffling and corruption.
     threads : torch threads while fitting.
     """
@@ -137,6 +154,7 @@ class SDAE:
         batch_size: int = 256,
         lr: float = 3e-3,
         weight_decay: float = 1e-6,
+        channel_weights: Sequence[float] | None = None,
         seed: int = 0,
         threads: int = 1,
     ):
@@ -149,6 +167,7 @@ class SDAE:
         self.batch_size = int(batch_size)
         self.lr = float(lr)
         self.weight_decay = float(weight_decay)
+        self.channel_weights = None if channel_weights is None else [float(w) for w in channel_weights]
         self.seed = int(seed)
         self.threads = int(threads)
 
@@ -164,6 +183,7 @@ class SDAE:
             "batch_size": self.batch_size,
             "lr": self.lr,
             "weight_decay": self.weight_decay,
+            "channel_weights": self.channel_weights,
             "seed": self.seed,
             "threads": self.threads,
         }
@@ -213,8 +233,8 @@ class SDAE:
             h = h * keep
         return h
 
-    def _train(self, params, loss_fn, data, epochs, gen, val_fn, phase, log, cosine):
-        """Mini-batch Adam on ``loss_fn(batch)``; one history row per epoch."""
+    def _train(self, params, loss_fn, data, epochs, gen, val_fn, phase, log, cosine, row_w=None):
+        """Mini-batch Adam on ``loss_fn(batch, batch_row_weights)``; one history row per epoch."""
         opt = torch.optim.Adam(params, lr=self.lr, weight_decay=self.weight_decay)
         n = data.shape[0]
         bs = max(1, min(self.batch_size, n))
@@ -230,8 +250,9 @@ class SDAE:
             perm = torch.randperm(n, generator=gen)
             total = 0.0
             for start in range(0, n, bs):
-                batch = data[perm[start : start + bs]]
-                loss = loss_fn(batch)
+                rows = perm[start : start + bs]
+                batch = data[rows]
+                loss = loss_fn(batch, None if row_w is None else row_w[rows])
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
@@ -248,15 +269,29 @@ class SDAE:
                     f"train_loss {train_loss:.5f} val_loss {val_loss:.5f}"
                 )
 
-    def fit(self, X, X_val=None, log: Callable[[str], None] | None = None) -> SDAE:
+    def fit(self, X, X_val=None, log: Callable[[str], None] | None = None, sample_weight=None) -> SDAE:
         """Standardise with ``X``'s statistics, pre-train greedily, fine-tune.
 
-        ``X_val`` (same channels) is only monitored: its clean reconstruction
-        loss goes into ``history_`` and nothing is chosen by it.
+        ``X_val`` (same channels) is only monitored: its clean, unweighted
+        reconstruction loss goes into ``history_`` and nothing is chosen by it.
+        ``sample_weight`` (one non-negative weight per row of ``X``) weighs the
+        rows in eq. 8; ``None`` weighs them alike.
         """
         X = self._as_array(X, fitting=True)
         if X.shape[0] < 2:
             raise ValueError("SDAE.fit needs at least 2 rows")
+        row_w = None
+        if sample_weight is not None:
+            sw = np.asarray(sample_weight, dtype=float)
+            if sw.shape != (X.shape[0],) or not np.isfinite(sw).all() or (sw < 0).any() or sw.sum() <= 0:
+                raise ValueError(f"sample_weight must be {X.shape[0]} finite non-negative weights, not all 0")
+            row_w = torch.from_numpy((sw / sw.mean()).astype(np.float32))
+        col_w = None
+        if self.channel_weights is not None:
+            cw = np.asarray(self.channel_weights, dtype=float)
+            if cw.shape != (X.shape[1],) or not np.isfinite(cw).all() or (cw < 0).any() or cw.sum() <= 0:
+                raise ValueError(f"channel_weights must be {X.shape[1]} finite weights >= 0, not all 0")
+            col_w = torch.from_numpy((cw / cw.mean()).astype(np.float32))
         self.n_features_in_ = X.shape[1]
         self.mean_ = X.mean(axis=0)
         std = X.std(axis=0)
@@ -277,10 +312,9 @@ class SDAE:
                     hv = None if xv is None else model.encode(xv, upto=layer)
                 j = L - 1 - layer
 
-                def layer_loss(hb, layer=layer, j=j):  # eq. 8 for one layer pair
-                    return torch.mean(
-                        (model.dec_layer(j, model.enc_layer(layer, self._corrupt(hb, gen))) - hb) ** 2
-                    )
+                def layer_loss(hb, wb, layer=layer, j=j):  # eq. 8 for one layer pair
+                    z = model.dec_layer(j, model.enc_layer(layer, self._corrupt(hb, gen)))
+                    return _weighted_mse(z, hb, wb, col_w if layer == 0 else None)
 
                 def layer_val(hv=hv, layer=layer, j=j):
                     if hv is None:
@@ -299,11 +333,12 @@ class SDAE:
                     f"pretrain{layer}",
                     log,
                     cosine=False,
+                    row_w=row_w,
                 )
 
             # 2. fine-tuning of the whole stack: corrupted x → clean x
-            def stack_loss(xb):  # eq. 8 on the whole stack
-                return torch.mean((model(self._corrupt(xb, gen)) - xb) ** 2)
+            def stack_loss(xb, wb):  # eq. 8 on the whole stack
+                return _weighted_mse(model(self._corrupt(xb, gen)), xb, wb, col_w)
 
             def stack_val():
                 if xv is None:
@@ -321,6 +356,7 @@ class SDAE:
                 "finetune",
                 log,
                 cosine=True,
+                row_w=row_w,
             )
         self.model_ = model.eval()
         self.fit_seconds_ = time.perf_counter() - t0

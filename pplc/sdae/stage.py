@@ -1,11 +1,18 @@
 """The ``sdae`` stage: fit the stacked denoising autoencoder on the training rows, score the held-out ones.
 
 Inputs: the clean logs (with ingest's ``split`` and ``run``), ``screen``'s
-``selected.json`` (which channels) and the clean channel table (roles, units).
+``selected.json`` (which channels), the clean channel table (roles, units)
+and, optionally, the reward spec (``reward/spec.json``): the *focus* channels
+are the target and the five safety channels the reward reads. With the spec,
+eq. 8 can weigh the focus channels (``focus_weight``) and the training rows
+near a safety limit (``tail_weight``, ``tail_band``) more, and the stage
+measures whether the decoded held-out rows still show the logged violations
+(:mod:`pplc.reward.fidelity`: recall and precision per concern).
 Writes ``model.pt`` (:class:`~pplc.sdae.estimator.SDAE`), ``codes.parquet``
 (the data facts ``timestamp, segment, split, run``, the codes and the action),
 ``metrics.json`` (Table 1: eq. 25-28 standardised and per physical channel,
-beside a PCA floor), ``curve.csv`` and ``reconstruction.png``.
+beside a PCA floor; ``limits``: the focus channels' R² and the violation
+recall and precision after decoding), ``curve.csv`` and ``reconstruction.png``.
 
 Rows with NaN/inf in an input channel or the action are dropped (and logged)
 with :func:`pplc.runs.drop_rows`, which cuts a run where a row went missing.
@@ -27,9 +34,24 @@ from pplc.io import UserInputError, read_json, save_figure, write_csv, write_jso
 from pplc.metrics import METRIC_NAMES, pearson, per_column, regression_metrics
 from pplc.params import as_dict, param
 from pplc.plots import subplots
+from pplc.reward.fidelity import MIN_SUPPORT, fidelity_line, flat_fidelity, limit_fidelity, near_limits
+from pplc.reward.spec import RewardSpec
 from pplc.runs import FACT_COLUMNS, drop_rows, read_clean_logs
 from pplc.runs import n_train as n_train_rows
-from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, SELECTED, Stage, StageResult
+from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, SELECTED, Input, Stage, StageResult
+
+#: The ``Params`` fields that are the estimator's hyper-parameters (the rest are the stage's).
+SDAE_PARAMS = (
+    "hidden",
+    "code_dim",
+    "noise_std",
+    "mask_fraction",
+    "pretrain_epochs",
+    "finetune_epochs",
+    "batch_size",
+    "lr",
+    "weight_decay",
+)
 
 
 @dataclass(frozen=True)
@@ -54,6 +76,25 @@ class Params:
     batch_size: int = param(256, "Mini-batch size.", minimum=1)
     lr: float = param(0.003, "Adam learning rate.", exclusive_minimum=0)
     weight_decay: float = param(1.0e-6, "Adam's L2 penalty.", minimum=0)
+    focus_weight: float = param(
+        1.0,
+        "Weight in eq. 8 of the target and the reward's five safety channels, the others 1 "
+        "(1: the source's plain loss).",
+        exclusive_minimum=0,
+    )
+    tail_weight: float = param(
+        0.0,
+        "Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none). "
+        "Needs the reward spec.",
+        minimum=0,
+    )
+    tail_band: float = param(
+        0.8,
+        "A row is near a limit when some safety channel is beyond this share of the way from its "
+        "training mean to its threshold.",
+        exclusive_minimum=0,
+        maximum=1,
+    )
     threads: int = param(2, "Torch threads (the rule's threads).", minimum=1, job=False)
 
 
@@ -143,9 +184,32 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         f"sdae: {n} rows ({n_train} train, {n - n_train} held out), {len(channels)} channels, target {target}"
     )
 
-    hp = {k: v for k, v in as_dict(params).items() if k != "threads"}
-    model = SDAE(**hp, seed=seed, threads=threads)
-    model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log)
+    spec = RewardSpec.load(inputs["reward"]) if inputs.get("reward") else None
+    if spec is not None:
+        absent = [c for c in spec.channels if c not in channels]
+        if absent:
+            raise UserInputError(
+                f"the reward's safety channels {absent} are not among the selected channels",
+                file=inputs["selected"],
+            )
+    elif params.tail_weight > 0:
+        raise UserInputError("sdae.tail_weight > 0 needs the reward spec (the rule's 'reward' input)")
+    focus = [*(spec.channels if spec is not None else ()), *([target] if target in channels else [])]
+    channel_weights = (
+        None if params.focus_weight == 1.0 else [params.focus_weight if c in focus else 1.0 for c in channels]
+    )
+    sample_weight = None
+    if params.tail_weight > 0:
+        safe_idx = [channels.index(c) for c in spec.channels]
+        h_train = X_train[:, safe_idx]
+        near = near_limits(spec, h_train, h_train.mean(0), params.tail_band)
+        sample_weight = 1.0 + params.tail_weight * near
+        log(f"sdae: {near.mean():.1%} of the training rows are near a safety limit "
+            f"(weight {1 + params.tail_weight:g})")  # fmt: skip
+
+    hp = {k: v for k, v in as_dict(params).items() if k in SDAE_PARAMS}
+    model = SDAE(**hp, channel_weights=channel_weights, seed=seed, threads=threads)
+    model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log, sample_weight=sample_weight)
     log(f"sdae: fitted in {model.fit_seconds_:.1f} s")
 
     # reconstruction: SDAE and its linear floor, PCA to code_dim components
@@ -191,6 +255,20 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         "fit_seconds": model.fit_seconds_,
         "params": model.get_params(),
     }
+    limits = None
+    if focus:
+        r2_focus = {c: sd_test["physical"][c]["r2"] for c in focus}
+        limits = {"focus_channels": focus, "r2": r2_focus, "r2_min": float(min(r2_focus.values()))}
+        if spec is not None:
+            safe_idx = [channels.index(c) for c in spec.channels]
+            limits["decoded"] = limit_fidelity(spec, X_test[:, safe_idx], rec[n_train:, safe_idx])
+            limits["definition"] = (
+                "held-out rows: the logged safety channels and the same rows encoded and decoded, each "
+                "judged by the reward's thresholds; recall = seconds violated in both / in the logs, "
+                f"precision = / after decoding; concerns with fewer than {MIN_SUPPORT} logged seconds are "
+                "not scored"
+            )
+        metrics_json["limits"] = limits
 
     # files
     model_path = model.save(outdir / "model.pt")
@@ -255,6 +333,12 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         n_dropped_nan=float(n_dropped),
         fit_seconds=float(model.fit_seconds_),
     )
+    if limits is not None:
+        flat["limits_r2_min"] = limits["r2_min"]
+        if "decoded" in limits:
+            flat.update(flat_fidelity(limits["decoded"], "limits_decoded", spec.concerns))
+            log(f"sdae: held-out violations seen after decoding (recall/precision, logged s): "
+                f"{fidelity_line(limits['decoded'], spec.concerns)}")  # fmt: skip
     curves = {}
     for phase in dict.fromkeys(r["phase"] for r in model.history_):
         rows = [r for r in model.history_ if r["phase"] == phase]
@@ -263,7 +347,9 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     log(
         f"sdae: held-out R² {sd_test['r2']:.4f} EVS {sd_test['evs']:.4f} "
         f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
-        f"worst channel R² {min(r2s):.3f}; {time.perf_counter() - t_start:.1f} s in all"
+        f"worst channel R² {min(r2s):.3f}"
+        + (f", worst focus channel R² {limits['r2_min']:.3f}" if limits else "")
+        + f"; {time.perf_counter() - t_start:.1f} s in all"
     )
     return StageResult(
         metrics=flat,
@@ -280,6 +366,7 @@ STAGE = Stage(
         "logs": CLEAN_LOGS,
         "selected": SELECTED,
         "channels": CHANNEL_TABLE,
+        "reward": Input("reward/spec.json (the focus channels, their thresholds)", optional=True),
     },
     params=Params,
     run=run,

@@ -269,6 +269,25 @@ properties:
         minimum: 0
         default: 1.0e-06
         description: Adam's L2 penalty.
+      focus_weight:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+        description: 'Weight in eq. 8 of the target and the reward''s five safety channels, the others
+          1 (1: the source''s plain loss).'
+      tail_weight:
+        type: number
+        minimum: 0
+        default: 0.0
+        description: 'Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none).
+          Needs the reward spec.'
+      tail_band:
+        type: number
+        maximum: 1
+        exclusiveMinimum: 0
+        default: 0.8
+        description: A row is near a limit when some safety channel is beyond this share of the way from
+          its training mean to its threshold.
       threads:
         type: integer
         minimum: 1
@@ -701,6 +720,52 @@ properties:
         minimum: 1
         default: 20
         description: Fixed training windows where the operator is replayed and each policy scored.
+  offline:
+    type: object
+    description: 'TD3+BC and IQL (d3rlpy''s defaults) on the logged transitions only: the offline RL baselines.'
+    additionalProperties: false
+    default: {}
+    properties:
+      algos:
+        type: array
+        items:
+          type: string
+          enum:
+          - td3bc
+          - iql
+        minItems: 1
+        uniqueItems: true
+        default:
+        - td3bc
+        - iql
+        description: Offline baselines trained.
+      threads:
+        type: integer
+        minimum: 1
+        default: 1
+        description: Torch threads per job.
+      seeds:
+        type: array
+        items:
+          type: integer
+          minimum: 0
+        minItems: 1
+        default:
+        - 0
+        - 1
+        - 2
+        description: Seeds, trained one after another in one job.
+      gradient_steps:
+        type: integer
+        minimum: 1
+        default: 2000
+        description: Gradient steps per seed (batch 256, d3rlpy's default); ~10 ms each for TD3+BC, ~14
+          ms for IQL.
+      log_interval:
+        type: integer
+        minimum: 1
+        default: 200
+        description: Gradient steps per row of curve.csv.
   pi:
     type: object
     description: PI loop on the concentration with overriding limits, SIMC-tuned (beyond the source).
