@@ -11,6 +11,7 @@ include: "workflow/rules/preprocess.smk"
 include: "workflow/rules/reward.smk"
 include: "workflow/rules/dynamics.smk"
 include: "workflow/rules/agents.smk"
+include: "workflow/rules/offline.smk"
 include: "workflow/rules/eval.smk"
 include: "workflow/rules/report.smk"
 

@@ -65,6 +65,13 @@ agents:
   seeds: [0, 1, 2]
   threads: 1
 
+# Offline RL baselines (docs/offline.md): d3rlpy's TD3+BC and IQL with their published defaults,
+# trained on the logged transitions only (the observation, action and reward of the learned env).
+offline:
+  algos: [td3bc, iql]
+  seeds: [0, 1, 2]
+  gradient_steps: 2000
+
 # The PI loop with overriding limits, the non-learning baseline: a FOPDT model identified
 # on the training split, SIMC tuning (pplc/controller/pi.py).
 pi: {}

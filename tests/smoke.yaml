@@ -22,6 +22,7 @@ dynamics:
   ensemble: 2
   rollout_starts: 20
   horizons: [10, 60]
+  limit_starts: 50
 agents:
   seeds: [0, 1]
   episodes: 3
@@ -31,6 +32,10 @@ agents:
   eval_starts: 3
   checkpoint_every: 2
   log_every: 1
+offline:
+  seeds: [0]
+  gradient_steps: 20
+  log_interval: 10
 evaluate:
   starts: 3
   horizon_s: 100

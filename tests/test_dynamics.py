@@ -476,3 +476,79 @@ def test_unknown_parameter_is_rejected(sdae_dir, tmp_path):
         run_dynamics(sdae_dir, tmp_path, "improved", {"epoch": 3})
     with pytest.raises(UserInputError, match="dynamics.arch"):
         run_dynamics(sdae_dir, tmp_path, "resnet", {})
+
+
+def test_run_dynamics_scores_the_violations_it_sees(sdae_dir, tmp_path):
+    """With the reward spec and the clean logs, ``limits`` counts the held-out violations, by hand."""
+    import dataclasses
+
+    from conftest import toy_reward_spec
+
+    from pplc.dynamics.stage import _logged_channels
+    from pplc.reward.spec import RewardSpec
+    from pplc.sdae import SDAE
+
+    safety = {
+        "density": "mixture_density_t_m3",
+        "cutter_current": "cutter_current_a",
+        "pump_current": "pump_current_a",
+        "vacuum": "suction_vacuum_kpa",
+        "velocity": "flow_velocity_m_s",
+    }
+    logs, _ = dredger_logs(2400)
+    n_train = int(0.8 * len(logs))
+    logs["split"] = np.where(np.arange(len(logs)) < n_train, "train", "test")
+    logs = with_runs(logs)
+    logs.to_parquet(tmp_path / "logs.parquet", index=False)
+    toy = toy_reward_spec(logs.iloc[:n_train], safety)
+    H = logs.iloc[:n_train][list(safety.values())].to_numpy()
+    high = np.array([s == "high" for s in toy.sides])
+    spec = dataclasses.replace(toy, threshold=np.where(high, H.mean(0) + H.std(0), H.mean(0) - H.std(0)))
+    spec.save(tmp_path / "spec.json")
+    inputs = {
+        "codes": sdae_dir / "codes.parquet",
+        "sdae": sdae_dir / "model.pt",
+        "channels": sdae_dir.parent / "clean" / "channels.csv",
+        "reward": tmp_path / "spec.json",
+        "logs": tmp_path / "logs.parquet",
+    }
+    p = {"epochs": 1, "ensemble": 2, "rollout_starts": 8, "horizons": [10], "limit_horizons": [30]}
+    p["limit_starts"] = 40
+    lines = []
+    res = run(inputs, tmp_path / "out", parse(Params, {**p, "arch": "improved"}), log=lines.append)
+    lim = json.loads((tmp_path / "out" / "metrics.json").read_text())["limits"]
+    assert {"decoded", "one_step", "rollout_30"} <= set(lim) and lim["rollout_30"]["n_starts"] == 40
+
+    # "decoded": the true codes of the held-out targets t+1, decoded, against the logged rows
+    codes = pd.read_parquet(sdae_dir / "codes.parquet")
+    sdae, spec = SDAE.load(sdae_dir / "model.pt"), RewardSpec.load(tmp_path / "spec.json")
+    logged = _logged_channels(tmp_path / "logs.parquet", codes, spec.channels)
+    assert np.array_equal(logged, logs[list(safety.values())].to_numpy())  # same timestamps here
+    from pplc.dynamics.data import WindowData
+
+    data = WindowData(codes, window=7, action=ACTION)
+    rows = data.test + 1
+    seen = sdae.decode(data.codes[rows])[:, [sdae.channels_.index(c) for c in spec.channels]]
+    v, s = spec.violations(logged[rows]), spec.violations(seen)
+    for j, concern in enumerate(safety):
+        d = lim["decoded"][concern]
+        assert (d["logged"], d["hits"]) == (v[:, j].sum(), (v[:, j] & s[:, j]).sum())
+    assert lim["decoded"]["any"]["logged"] > 0
+    assert {"limits_one_step_recall_min", "limits_rollout_30_recall_density"} <= set(res.metrics)
+    assert any("violations seen, one_step" in s for s in lines)
+
+
+def test_logged_channels_match_by_timestamp(tmp_path):
+    from pplc.dynamics.stage import _logged_channels
+
+    logs, _ = dredger_logs(100)
+    logs["split"] = np.where(np.arange(100) < 80, "train", "test")
+    logs = with_runs(logs)
+    logs.to_parquet(tmp_path / "logs.parquet", index=False)
+    frame = logs[["timestamp"]].iloc[[5, 50, 7]].reset_index(drop=True)
+    frame.loc[3, "timestamp"] = pd.Timestamp("2030-01-01")  # not in the logs
+    got = _logged_channels(tmp_path / "logs.parquet", frame, ["cutter_current_a"])
+    expected = logs["cutter_current_a"].to_numpy()[[5, 50, 7]]
+    assert np.array_equal(got[:3, 0], expected) and np.isnan(got[3, 0])
+    with pytest.raises(UserInputError, match="not in the clean logs"):
+        _logged_channels(tmp_path / "logs.parquet", frame, ["no_such_channel"])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -287,3 +288,96 @@ def test_run_sdae_writes_the_contract(small, tmp_path):
 def test_unknown_parameter_is_rejected():
     with pytest.raises(UserInputError, match="hiden"):
         parse(Params, {"hiden": (8,)}, "sdae")
+
+
+# --------------------------------------------------------------------------- #
+# fidelity at the limits: weighted eq. 8 and the violations seen after decoding
+# --------------------------------------------------------------------------- #
+SAFETY = {
+    "density": "mixture_density_t_m3",
+    "cutter_current": "cutter_current_a",
+    "pump_current": "pump_current_a",
+    "vacuum": "suction_vacuum_kpa",
+    "velocity": "flow_velocity_m_s",
+}
+
+
+def test_channel_weights_buy_accuracy_where_they_are_put(small):
+    """Two codes for 14 channels: weighing the target 20x reconstructs it better than the plain loss."""
+    df, sel = small
+    X = df[sel["channels"]]
+    hp = {**FAST, "code_dim": 2}
+    i = sel["channels"].index(TARGET)
+    weights = [20.0 if c == TARGET else 1.0 for c in sel["channels"]]
+
+    def target_r2(model):
+        z = (X.iloc[2400:].to_numpy() - model.mean_) / model.scale_
+        zr = (model.reconstruct(X.iloc[2400:]) - model.mean_) / model.scale_
+        return regression_metrics(z[:, [i]], zr[:, [i]])["r2"]
+
+    plain = SDAE(**hp, seed=0).fit(X.iloc[:2400])
+    weighted = SDAE(**hp, seed=0, channel_weights=weights).fit(X.iloc[:2400])
+    assert 1 - target_r2(weighted) < 0.7 * (1 - target_r2(plain))  # measured: 0.0059 vs 0.0114
+    assert weighted.get_params()["channel_weights"] == weights
+
+
+def test_weights_are_checked(small):
+    df, sel = small
+    X = df[sel["channels"]].iloc[:500]
+    with pytest.raises(ValueError, match="sample_weight"):
+        SDAE(**FAST).fit(X, sample_weight=np.ones(499))
+    with pytest.raises(ValueError, match="sample_weight"):
+        SDAE(**FAST).fit(X, sample_weight=np.zeros(500))
+    with pytest.raises(ValueError, match="channel_weights"):
+        SDAE(**FAST, channel_weights=[1.0, 2.0]).fit(X)
+
+
+def test_stage_with_the_reward_spec_weighs_and_reports_the_limits(small, tmp_path):
+    from conftest import toy_reward_spec
+
+    df, sel = small
+    toy = toy_reward_spec(df.iloc[:2400], SAFETY, target=TARGET)
+    H = df.iloc[:2400][list(SAFETY.values())].to_numpy()
+    high = np.array([s == "high" for s in toy.sides])
+    # thresholds at mean ± 1 std, so the 600 held-out rows cross some
+    spec = dataclasses.replace(toy, threshold=np.where(high, H.mean(0) + H.std(0), H.mean(0) - H.std(0)))
+    spec.save(tmp_path / "spec.json")
+    inputs = write_clean(tmp_path / "clean", df, TARGET, ACTION)
+    (tmp_path / "selected.json").write_text(json.dumps(sel))
+    inputs = {**inputs, "selected": tmp_path / "selected.json", "reward": tmp_path / "spec.json"}
+    lines = []
+    params = parse(Params, {**FAST, "focus_weight": 10.0, "tail_weight": 4.0})
+    res = run(inputs, tmp_path / "sdae", params, log=lines.append)
+    m = json.loads((tmp_path / "sdae" / "metrics.json").read_text())
+    lim = m["limits"]
+    assert lim["focus_channels"] == [*SAFETY.values(), TARGET]
+    assert set(lim["r2"]) == set(lim["focus_channels"]) and lim["r2_min"] == min(lim["r2"].values())
+    # the fidelity is the held-out rows' own count, recomputed here from the saved model
+    model = SDAE.load(tmp_path / "sdae" / "model.pt")
+    n_train = m["n_train"]
+    held = df[sel["channels"]].iloc[n_train:]
+    logged = held[list(SAFETY.values())].to_numpy()
+    seen = model.reconstruct(held)[:, [sel["channels"].index(c) for c in SAFETY.values()]]
+    v, s = spec.violations(logged), spec.violations(seen)
+    for j, concern in enumerate(SAFETY):
+        d = lim["decoded"][concern]
+        hits = (v[:, j] & s[:, j]).sum()
+        assert (d["logged"], d["seen"], d["hits"]) == (v[:, j].sum(), s[:, j].sum(), hits)
+    assert lim["decoded"]["any"]["logged"] > 0
+    assert res.metrics["limits_r2_min"] == lim["r2_min"]
+    assert "limits_decoded_recall_density" in res.metrics
+    weights = m["params"]["channel_weights"]
+    assert [w for w, c in zip(weights, sel["channels"]) if c in lim["focus_channels"]] == [10.0] * 6
+    assert any("near a safety limit" in s for s in lines)
+    assert any("seen after decoding" in s for s in lines)
+
+
+def test_without_the_reward_spec_only_the_target_is_weighted(small, tmp_path):
+    df, sel = small
+    lines = []
+    run_sdae(tmp_path / "clean", df, sel, tmp_path / "sdae", {**FAST, "tail_weight": 2.0}, log=lines.append)
+    m = json.loads((tmp_path / "sdae" / "metrics.json").read_text())
+    weights = dict(zip(sel["channels"], m["params"]["channel_weights"]))
+    assert weights[TARGET] == 20.0 and sum(w == 1.0 for w in weights.values()) == len(weights) - 1
+    assert m["limits"]["focus_channels"] == [TARGET] and "decoded" not in m["limits"]
+    assert any("not weighted (tail_weight)" in s for s in lines)

@@ -278,21 +278,23 @@ def test_smoke_agents_write_policies_a_controller_can_run(smoke_run):
 
 
 def test_smoke_evaluation_compares_every_controller_on_the_learned_env_and_the_plant(smoke_run):
-    """Operator, PI, DDPG and TD3 from the same starts: learned 100 s, plant 100 s and 200 s (smoke.yaml)."""
+    """Operator, PI, DDPG, TD3 and the offline baselines from the same starts: learned 100 s, plant 100 s
+    and 200 s (smoke.yaml: two agent seeds, one offline seed)."""
     root, _ = smoke_run
     s = pd.read_csv(root / "eval" / "summary.csv")
     cells = set(zip(s["controller"], s["env"], s["horizon_s"]))
-    for ctrl in ("operator", "pi", "ddpg", "td3"):
+    for ctrl in ("operator", "pi", "ddpg", "td3", "td3bc", "iql"):
         assert {(ctrl, "learned", 100), (ctrl, "plant", 100), (ctrl, "plant", 200)} <= cells
     pooled = s[(s["seed"] == -1) & (s["metric"] == "production_m3_h")]
-    assert (pooled["n"] == pooled["controller"].map({"operator": 3, "pi": 3, "ddpg": 6, "td3": 6})).all()
+    n_starts = {"operator": 3, "pi": 3, "ddpg": 6, "td3": 6, "td3bc": 3, "iql": 3}
+    assert (pooled["n"] == pooled["controller"].map(n_starts)).all()
     assert {"production_per_swing_h_m3_h", "violation_s_any", "alarm_s_vacuum", "share_at_goal"} <= set(
         s["metric"]
     )
     assert ((s["lo"] <= s["mean"] + 1e-9) & (s["mean"] <= s["hi"] + 1e-9) | s["mean"].isna()).all()
     rollouts = pd.read_parquet(root / "eval" / "rollouts.parquet")
     plant = rollouts[rollouts["env"] == "plant"]
-    assert len(plant) == 6 * 3 * 200 and plant["setpoint_m_min"].between(0, 25).all()
+    assert len(plant) == 8 * 3 * 200 and plant["setpoint_m_min"].between(0, 25).all()
     # the same three starts for everyone, on both environments
     assert rollouts.groupby(["controller", "env"], observed=True)["start"].nunique().eq(3).all()
     validity = pd.read_csv(root / "eval" / "validity.csv")
@@ -328,6 +330,8 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "dynamics_compare",
         "agent",
         "agents_compare",
+        "offline_dataset",
+        "offline_agent",
         "pi",
         "evaluate",
         "report",

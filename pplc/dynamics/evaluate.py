@@ -194,3 +194,44 @@ def rollouts(
         out[str(h)] = r
     out["definition"] = ROLLOUT_DEFINITION
     return out
+
+
+LIMITS_DEFINITION = (
+    "held-out rows: the logged safety channels against the same rows seen by the learned world, each judged "
+    "by the reward's thresholds (pplc.reward.fidelity): 'decoded' the true codes decoded (the SDAE's "
+    "ceiling), 'one_step' the ensemble mean's one-step prediction decoded, 'rollout_<h>' the prediction h "
+    "steps ahead, fed back with the logged actions from evenly spaced held-out starts, decoded"
+)
+
+
+def limits(
+    model: DynamicsModel, data: WindowData, sdae, spec, logged: np.ndarray, horizons, n_starts: int
+) -> dict:
+    """Violation recall and precision of the learned world, per concern (:func:`limit_fidelity`).
+
+    ``logged`` (len(data.frame), 5): the logged safety channels of every codes
+    row (NaN where the logs hold none), in ``spec.channels`` order. Rows
+    without every logged channel are left out.
+    """
+    from pplc.reward.fidelity import limit_fidelity
+
+    idx = [sdae.channels_.index(c) for c in spec.channels]
+    te = data.test
+    out: dict = {"definition": LIMITS_DEFINITION, "channels": list(spec.channels)}
+
+    def judge(rows, pred_codes):
+        keep = np.isfinite(logged[rows]).all(1)
+        seen = sdae.decode(pred_codes[keep])[:, idx]
+        return limit_fidelity(spec, logged[rows][keep], seen)
+
+    out["decoded"] = judge(te + 1, data.codes[te + 1])
+    mean, _ = model.predict(data.histories(te), data.actions[te])
+    out["one_step"] = judge(te + 1, mean)
+    for h in horizons:
+        t0 = rollout_starts(data.frame, data.window, int(h), n_starts)
+        if len(t0) < 3:
+            continue
+        traj, _ = model.rollout(data.histories(t0), data.actions[t0[:, None] + np.arange(h)[None, :]])
+        out[f"rollout_{h}"] = judge(t0 + h, traj[:, -1])
+        out[f"rollout_{h}"]["n_starts"] = int(len(t0))
+    return out

@@ -45,6 +45,12 @@ class Params:
     horizons: tuple[int, ...] = param(
         (10, 60, 300), "Open-loop rollout horizons (steps = s at 1 Hz).", minimum=1, min_items=1
     )
+    limit_horizons: tuple[int, ...] = param(
+        (60,),
+        "Rollout horizons (s) at which the violations the learned world sees are scored (besides one step).",
+        minimum=1,
+    )
+    limit_starts: int = param(2000, "Held-out starting points of those rollouts (evenly spaced).", minimum=1)
     accuracy_tolerance: float = param(
         0.1,
         "Accuracy counts predictions with every code within this many training stds.",
@@ -54,5 +60,7 @@ class Params:
 
 #: The training hyper-parameters (what ``fit_dynamics`` takes and ``model.pt`` records).
 HYPER_PARAMETERS = tuple(
-    f for f in Params.__dataclass_fields__ if f not in ("arch", "window", "archs", "threads")
+    f
+    for f in Params.__dataclass_fields__
+    if f not in ("arch", "window", "archs", "threads", "limit_horizons", "limit_starts")
 )

@@ -5,12 +5,16 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from pplc.channels import read_channel_table
 from pplc.dynamics.params import Params
 from pplc.io import UserInputError, save_figure, write_csv, write_json
 from pplc.metrics import METRIC_NAMES
+from pplc.reward.fidelity import fidelity_line, flat_fidelity
+from pplc.reward.spec import RewardSpec
+from pplc.runs import read_clean_logs
 from pplc.stage import CHANNEL_TABLE, Input, Stage, StageResult
 
 CURVE_COLUMNS = ("epoch", "train_loss", "val_loss", "val_accuracy")
@@ -21,7 +25,9 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
 
     Reads ``inputs["codes"]`` (``sdae/codes.parquet``, with the runs and the
     split of the clean logs), ``inputs["sdae"]`` (``sdae/model.pt``, to score
-    after decoding) and the action's name from ``inputs["channels"]``.
+    after decoding) and the action's name from ``inputs["channels"]``; with
+    ``inputs["reward"]`` and ``inputs["logs"]`` also whether the model sees the
+    logged violations (``limits`` in ``metrics.json``, ``limits_*`` metrics).
     Writes under ``outdir``: ``model.pt`` (``DynamicsModel``), ``metrics.json``,
     ``curve.csv`` (epoch, train_loss, val_loss, val_accuracy, and the ensemble's
     columns) and ``fig11.png``. With ``inputs["checkpoint"]`` (a scratch
@@ -31,7 +37,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     (``uncertainty_spearman_*``, ``uncertainty_within_*``, ...) that exist only for K > 1.
     """
     from pplc.dynamics.data import WindowData
-    from pplc.dynamics.evaluate import Decoder, one_step, rollouts
+    from pplc.dynamics.evaluate import Decoder, limits, one_step, rollouts
     from pplc.dynamics.figures import plot_fig11
     from pplc.dynamics.train import fit_dynamics, resolve_params
     from pplc.sdae import SDAE
@@ -66,6 +72,11 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         decoder = Decoder(sdae, data.codes[data.train_rows])
         one, uncertainty = one_step(model, data, tol, decoder)
         roll = rollouts(model, data, hp["horizons"], hp["rollout_starts"], decoder, log)
+        fidelity = None
+        if inputs.get("reward") and inputs.get("logs"):
+            spec = RewardSpec.load(inputs["reward"])
+            logged = _logged_channels(inputs["logs"], data.frame, spec.channels)
+            fidelity = limits(model, data, sdae, spec, logged, params.limit_horizons, params.limit_starts)
     eval_seconds = time.perf_counter() - t_eval
     train_seconds = float(model.meta["train_seconds"])
 
@@ -102,6 +113,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         "seed": int(seed),
         "member_seeds": model.meta["member_seeds"],
     }
+    if fidelity is not None:
+        metrics_json["limits"] = fidelity
     metrics_path = outdir / "metrics.json"
     write_json(metrics_path, metrics_json)
     fig_path = outdir / "fig11.png"
@@ -136,6 +149,11 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         final_train_loss=last.get("train_loss", float("nan")),
         final_val_loss=last.get("val_loss", float("nan")),
     )
+    if fidelity is not None:
+        for where in [k for k in fidelity if k == "decoded" or k == "one_step" or k.startswith("rollout_")]:
+            flat.update(flat_fidelity(fidelity[where], f"limits_{where}", spec.concerns))
+            log(f"dynamics {arch}: violations seen, {where} (recall/precision, logged s): "
+                f"{fidelity_line(fidelity[where], spec.concerns)}")  # fmt: skip
     flat = {k: float(v) for k, v in flat.items()}
     log(
         f"dynamics {arch}: held-out one-step R² {one['r2']:.4f} (persistence {one['persistence']['r2']:.4f}; "
@@ -152,6 +170,16 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     )
 
 
+def _logged_channels(logs_path, frame: pd.DataFrame, channels) -> np.ndarray:
+    """The logged ``channels`` at every row of the codes ``frame`` (matched by timestamp; NaN if absent)."""
+    logs = read_clean_logs(logs_path)
+    missing = [c for c in channels if c not in logs.columns]
+    if missing:
+        raise UserInputError(f"the reward's channels {missing} are not in the clean logs", file=logs_path)
+    by_time = logs.drop_duplicates("timestamp").set_index("timestamp")[list(channels)]
+    return by_time.reindex(frame["timestamp"]).to_numpy(dtype=float)
+
+
 STAGE = Stage(
     name="dynamics",
     help="CNN dynamics model, improved or conventional (source §3.2, Table 2)",
@@ -159,6 +187,8 @@ STAGE = Stage(
         "codes": Input("sdae's codes.parquet"),
         "sdae": Input("sdae's model.pt (to score after decoding)"),
         "channels": CHANNEL_TABLE,
+        "reward": Input("reward/spec.json (to score the violations the model sees)", optional=True),
+        "logs": Input("clean/logs.parquet (the logged safety channels to score against)", optional=True),
         "checkpoint": Input("folder for the per-epoch checkpoint (resume)", scratch=True),
     },
     params=Params,

@@ -7,8 +7,22 @@ import pandas as pd
 
 from pplc.plots import subplots
 
-COLORS = {"operator": "k", "pi": "tab:green", "ddpg": "tab:orange", "td3": "tab:blue"}
-LABELS = {"operator": "operator", "pi": "PI with limits", "ddpg": "DDPG", "td3": "TD3"}
+COLORS = {
+    "operator": "k",
+    "pi": "tab:green",
+    "ddpg": "tab:orange",
+    "td3": "tab:blue",
+    "td3bc": "tab:purple",
+    "iql": "tab:brown",
+}
+LABELS = {
+    "operator": "operator",
+    "pi": "PI with limits",
+    "ddpg": "DDPG",
+    "td3": "TD3",
+    "td3bc": "TD3+BC (offline)",
+    "iql": "IQL (offline)",
+}
 
 
 def _color(name: str) -> str:

@@ -323,8 +323,10 @@ class OperatorParams:
         2.0, 1.0, 10.0, "all counts as calm beyond this many warning margins from the alarms"
     )
     calm_after_slow_s: float = _p(30.0, 0.0, 600.0, "no speeding up this long after slowing down")
+    # 0.3: every concern then alarms at least once in 12 h on 18 of seeds 0-19 (0.15: on 11), so the
+    # logs hold the limits the reward must learn (docs/plant.md, "The operator at the controls")
     push_probability: float = _p(
-        0.15, 0.0, 1.0, "chance (at aggressiveness 0.5) that a warning is knowingly ridden out"
+        0.3, 0.0, 1.0, "chance (at aggressiveness 0.5) that a warning is knowingly ridden out"
     )
     push_min_s: float = _p(10.0, 0.0, 300.0, "shortest ride-out of a warning")
     push_max_s: float = _p(30.0, 0.0, 600.0, "longest ride-out of a warning")

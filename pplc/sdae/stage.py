@@ -77,15 +77,15 @@ class Params:
     lr: float = param(0.003, "Adam learning rate.", exclusive_minimum=0)
     weight_decay: float = param(1.0e-6, "Adam's L2 penalty.", minimum=0)
     focus_weight: float = param(
-        1.0,
+        20.0,
         "Weight in eq. 8 of the target and the reward's five safety channels, the others 1 "
         "(1: the source's plain loss).",
         exclusive_minimum=0,
     )
     tail_weight: float = param(
-        0.0,
-        "Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none). "
-        "Needs the reward spec.",
+        5.0,
+        "Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none); "
+        "with the reward spec only.",
         minimum=0,
     )
     tail_band: float = param(
@@ -193,13 +193,13 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
                 file=inputs["selected"],
             )
     elif params.tail_weight > 0:
-        raise UserInputError("sdae.tail_weight > 0 needs the reward spec (the rule's 'reward' input)")
+        log("sdae: no reward spec handed in: the rows near the safety limits are not weighted (tail_weight)")
     focus = [*(spec.channels if spec is not None else ()), *([target] if target in channels else [])]
     channel_weights = (
         None if params.focus_weight == 1.0 else [params.focus_weight if c in focus else 1.0 for c in channels]
     )
     sample_weight = None
-    if params.tail_weight > 0:
+    if params.tail_weight > 0 and spec is not None:
         safe_idx = [channels.index(c) for c in spec.channels]
         h_train = X_train[:, safe_idx]
         near = near_limits(spec, h_train, h_train.mean(0), params.tail_band)

@@ -6,6 +6,8 @@ rule dynamics:
         codes=out("sdae/codes.parquet"),
         sdae=out("sdae/model.pt"),
         channels=out("clean/channels.csv"),
+        reward=out("reward/spec.json"),
+        logs=out("clean/logs.parquet"),
     output:
         model=out("dynamics/{arch}/model.pt"),
         metrics=out("dynamics/{arch}/metrics.json"),

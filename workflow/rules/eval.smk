@@ -12,6 +12,11 @@ def eval_inputs(wildcards):
         "channels": out("clean/channels.csv"),
         "policies": expand(
             out("agents/{algo}/seed{seed}/policy.pt"), algo=ALGOS, seed=SEEDS
+        )
+        + expand(
+            out("offline/{algo}/seed{seed}/policy.pt"),
+            algo=OFFLINE_ALGOS,
+            seed=OFFLINE_SEEDS,
         ),
         "ingest_report": out("clean/report.json"),
         "logs": out("clean/logs.parquet"),

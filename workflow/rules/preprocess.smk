@@ -33,6 +33,7 @@ rule sdae:
         logs=out("clean/logs.parquet"),
         selected=out("screen/selected.json"),
         channels=out("clean/channels.csv"),
+        reward=out("reward/spec.json"),
     output:
         model=out("sdae/model.pt"),
         codes=out("sdae/codes.parquet"),

@@ -272,15 +272,15 @@ properties:
       focus_weight:
         type: number
         exclusiveMinimum: 0
-        default: 1.0
+        default: 20.0
         description: 'Weight in eq. 8 of the target and the reward''s five safety channels, the others
           1 (1: the source''s plain loss).'
       tail_weight:
         type: number
         minimum: 0
-        default: 0.0
-        description: 'Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none).
-          Needs the reward spec.'
+        default: 5.0
+        description: 'Extra weight in eq. 8 of training rows near a safety limit (see tail_band; 0: none);
+          with the reward spec only.'
       tail_band:
         type: number
         maximum: 1
@@ -496,6 +496,20 @@ properties:
         - 60
         - 300
         description: Open-loop rollout horizons (steps = s at 1 Hz).
+      limit_horizons:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        default:
+        - 60
+        description: Rollout horizons (s) at which the violations the learned world sees are scored (besides
+          one step).
+      limit_starts:
+        type: integer
+        minimum: 1
+        default: 2000
+        description: Held-out starting points of those rollouts (evenly spaced).
       accuracy_tolerance:
         type: number
         exclusiveMinimum: 0
