@@ -50,7 +50,9 @@ class Params:
         "Rollout horizons (s) at which the violations the learned world sees are scored (besides one step).",
         minimum=1,
     )
-    limit_starts: int = param(2000, "Held-out starting points of those rollouts (evenly spaced).", minimum=1)
+    limit_starts: int = param(
+        500, "Held-out starting points of those rollouts (evenly spaced; 2,000 cost 28 s).", minimum=1
+    )
     accuracy_tolerance: float = param(
         0.1,
         "Accuracy counts predictions with every code within this many training stds.",

@@ -508,8 +508,8 @@ properties:
       limit_starts:
         type: integer
         minimum: 1
-        default: 2000
-        description: Held-out starting points of those rollouts (evenly spaced).
+        default: 500
+        description: Held-out starting points of those rollouts (evenly spaced; 2,000 cost 28 s).
       accuracy_tolerance:
         type: number
         exclusiveMinimum: 0
