@@ -91,9 +91,17 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
             "mic": [0.98, 0.5, 0.4, 0.02],
         }
     ).to_csv(root / "screen/scores.csv", index=False)
+    def fid(logged, seen, hits):
+        return {"logged": logged, "seen": seen, "hits": hits, "recall": hits / logged,
+                "precision": hits / seen, "scored": logged >= 20}  # fmt: skip
+
     _json(root / "sdae/metrics.json", {**_metrics(0.9347, 0.1733, 0.2173, 0.9629), "code_dim": 7,
                                        "train": _metrics(0.98, 0.09, 0.12, 0.98),
-                                       "pca": _metrics(0.9003, 0.2074, 0.2507, 0.9402)})  # fmt: skip
+                                       "pca": _metrics(0.9003, 0.2074, 0.2507, 0.9402),
+                                       "limits": {"r2": {"density": 0.991, "vacuum": 0.975},
+                                                  "decoded": {"density": fid(30, 10, 5),
+                                                              "vacuum": fid(40, 40, 36),
+                                                              "any": fid(60, 50, 41)}}})  # fmt: skip
     (root / "som").mkdir(parents=True)
     pd.DataFrame(
         {"channel": ["vacuum", "density", "power"], "contribution": [0.3, 0.5, 0.2], "rank": [2, 1, 3],
@@ -104,7 +112,10 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
         rollout = {"10": {"r2": r2 - 0.05}, "60": {"r2": r2 - 0.4}, "definition": "..."}
         _json(root / f"dynamics/{arch}/metrics.json", {**_metrics(r2, 0.07, 0.09, r2), "arch": arch,
               "ensemble": 5 if arch == "improved" else 1, "accuracy": {"value": 0.14}, "rollout": rollout,
-              "persistence": _metrics(0.9719, 0.087, 0.118, 0.9719)})  # fmt: skip
+              "persistence": _metrics(0.9719, 0.087, 0.118, 0.9719),
+              "limits": {"definition": "...", "channels": ["density", "vacuum"],
+                         "one_step": {"density": fid(30, 8, 4), "vacuum": fid(40, 30, 24)},
+                         "rollout_60": {"density": fid(4, 2, 1), "vacuum": fid(10, 5, 2)}}})  # fmt: skip
     rows = []
     for algo, twin in (("td3", True), ("ddpg", False)):
         for seed, ret in ((0, -6.0), (1, -10.0)):
@@ -199,6 +210,13 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
     dyn = pd.read_csv(out / "dynamics.csv").set_index("model")
     assert dyn.loc["improved", "r2"] == 0.9825 and dyn.loc["conventional", "rollout_r2_60s"] == 0.9812 - 0.4
     assert "persistence (no change)" in dyn.index
+    lim = pd.read_csv(out / "limits.csv").set_index(["view", "concern"])
+    assert lim.loc[("decoded (SDAE)", "density"), "recall"] == pytest.approx(5 / 30)
+    assert lim.loc[("one step (CNN, decoded)", "vacuum"), "precision"] == pytest.approx(24 / 30)
+    assert lim.loc[("60 s ahead (CNN, decoded)", "density"), "logged_s"] == 4
+    assert len(lim) == 3 + 2 + 2  # the conventional model's views are not the agents' world: left out
+    assert pd.read_csv(out / "focus_r2.csv")["r2"].tolist() == [0.991, 0.975]
+    assert "## Does the learned dredger see the safety limits?" in md
     hyper = pd.read_csv(out / "hyperparameters.csv", keep_default_na=False).set_index("parameter")
     assert list(hyper.columns) == ["source (Table 4)", "td3", "ddpg"]
     assert hyper.loc["episodes"].tolist() == ["1000", "3", "3"]  # the source's value against what ran

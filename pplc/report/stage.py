@@ -42,6 +42,8 @@ CSVS = (
     "channels",
     "sdae",
     "dynamics",
+    "limits",
+    "focus_r2",
     "som",
     "hyperparameters",
     "agents",
@@ -149,6 +151,19 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     )
     md.append(table(data["dynamics"]))
     md.append(_figures(figures, outdir, "dynamics"))
+
+    data["limits"] = tables.limits(inputs["sdae"], inputs["dynamics"])
+    data["focus_r2"] = tables.focus_r2(inputs["sdae"])
+    md.append("## Does the learned dredger see the safety limits?\n")
+    md.append(
+        "From `sdae/metrics.json` and `dynamics/improved/metrics.json` (`limits`): on the held-out rows, "
+        "the seconds beyond each safety threshold in the logs and in the learned view of the same rows; "
+        "recall = share of the logged ones the view shows, precision = share of the shown ones that "
+        "happened. A concern with fewer than 20 logged seconds is not scored. The agents learn safety "
+        "only from what this view shows. The SDAE's held-out R² of the channels the reward reads:\n"
+    )
+    md.append(table(data["focus_r2"]))
+    md.append(table(data["limits"]))
 
     data["hyperparameters"] = tables.hyperparameters(inputs["agents"])
     data["agents"] = tables.agents(inputs["agents_summary"])

@@ -75,6 +75,54 @@ def dynamics(metrics_paths) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+LIMIT_COLUMNS = ("concern", "view", "logged_s", "seen_s", "recall", "precision", "scored")
+
+
+def limits(sdae_path, dynamics_paths) -> pd.DataFrame:
+    """Issue "fidelity at the limits": each concern's held-out violation recall and precision, per view.
+
+    Views: the SDAE's reconstruction (``sdae/metrics.json``), and the improved
+    ensemble's one-step and h-step predictions decoded (its ``limits``); a
+    view whose stage was run without the reward spec is absent.
+    """
+    views = []
+    sd = (read_json(sdae_path).get("limits") or {}).get("decoded")
+    if sd:
+        views.append(("decoded (SDAE)", sd))
+    for path in dynamics_paths:
+        m = read_json(path)
+        if m.get("arch", Path(path).parent.name) != "improved" or not m.get("limits"):
+            continue
+        for key, part in m["limits"].items():
+            if key == "one_step" or key.startswith("rollout_"):
+                label = "one step" if key == "one_step" else f"{key.split('_')[1]} s ahead"
+                views.append((f"{label} (CNN, decoded)", part))
+    rows = []
+    for view, part in views:
+        for concern, d in part.items():
+            if isinstance(d, dict) and "recall" in d:
+                rows.append(
+                    {
+                        "concern": concern,
+                        "view": view,
+                        "logged_s": d["logged"],
+                        "seen_s": d["seen"],
+                        "recall": d["recall"],
+                        "precision": d["precision"],
+                        "scored": d.get("scored", ""),
+                    }
+                )
+    return pd.DataFrame(rows, columns=list(LIMIT_COLUMNS))
+
+
+def focus_r2(sdae_path) -> pd.DataFrame:
+    """The SDAE's held-out R² of the channels the reward reads (the target and the safety channels)."""
+    lim = read_json(sdae_path).get("limits") or {}
+    return pd.DataFrame(
+        [{"channel": c, "r2": v} for c, v in (lim.get("r2") or {}).items()], columns=["channel", "r2"]
+    )
+
+
 def _horizon(key) -> float:
     try:
         return float(key)
