@@ -91,6 +91,7 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
             "mic": [0.98, 0.5, 0.4, 0.02],
         }
     ).to_csv(root / "screen/scores.csv", index=False)
+
     def fid(logged, seen, hits):
         return {"logged": logged, "seen": seen, "hits": hits, "recall": hits / logged,
                 "precision": hits / seen, "scored": logged >= 20}  # fmt: skip
