@@ -8,6 +8,7 @@ the learned env's), from the synthetic dredging logs of ``test_envs``.
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -176,6 +177,21 @@ def test_minari_rewrite_replaces_the_dataset_and_a_bad_npz_is_named(tmp_path, tr
     np.savez(tmp_path / "y.npz", observations=tr.observations)
     with pytest.raises(UserInputError, match="lacks"):
         Transitions.load(tmp_path / "y.npz")
+
+
+def test_minari_dataset_under_a_relative_root(tmp_path, tr, monkeypatch):
+    """The workflow's results root is relative (``results``): Minari must still write and load it."""
+    import minari
+
+    from pplc.offline.data import minari_root
+
+    monkeypatch.chdir(tmp_path)
+    path = write_minari(Path("results") / "minari", tr)
+    assert path == Path("results") / "minari" / DATASET_ID and path.is_dir()
+    assert not any(p.name.endswith(".tmp") for p in (tmp_path / "results").iterdir())
+    with minari_root(Path("results") / "minari"):
+        ds = minari.load_dataset(DATASET_ID)
+    assert ds.total_steps == tr.n_transitions
 
 
 # --------------------------------------------------------------------------- the baselines

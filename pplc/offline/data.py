@@ -319,7 +319,8 @@ def write_minari(root, tr: Transitions, description: str = "") -> Path:
     from minari.data_collector import EpisodeBuffer
 
     root = Path(root)
-    tmp = root.parent / f".{root.name}.{os.getpid()}.tmp"
+    # absolute: Minari joins a relative dataset path onto itself when it sizes the file it wrote
+    tmp = root.absolute().parent / f".{root.name}.{os.getpid()}.tmp"
     shutil.rmtree(tmp, ignore_errors=True)
     d = tr.observations.shape[1]
     buffers = []
