@@ -116,3 +116,21 @@ def toy_reward_spec(train: pd.DataFrame, safety: dict[str, str], target: str = "
         np.full(5, np.nan),
         meta={"target": target, "goal_method": {"quantile": 0.9, "basis": "safe rows"}},
     )
+
+
+@pytest.fixture
+def spec():
+    """A reward spec on 0-10 (ĥ = h / 10), goal 5, thresholds 8 (upper) and 2 (velocity, lower)."""
+    from pplc.channels import SAFETY_CONCERNS
+    from pplc.reward.spec import RewardSpec
+
+    return RewardSpec(
+        channels=("rho", "i_cut", "i_pump", "vac", "vel"),
+        concerns=tuple(SAFETY_CONCERNS),
+        sides=tuple(SAFETY_CONCERNS.values()),
+        minimum=np.zeros(5),
+        maximum=np.full(5, 10.0),
+        goal=np.full(5, 5.0),
+        threshold=np.array([8.0, 8.0, 8.0, 8.0, 2.0]),
+        alarm=np.array([9.5, 9.5, 9.5, 9.5, np.nan]),
+    )

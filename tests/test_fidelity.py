@@ -1,28 +1,14 @@
-"""Violation recall and precision of a learned view of the dredger (pplc/reward/fidelity.py)."""
+"""Violation recall and precision of a learned view of the dredger (pplc/reward/fidelity.py).
+
+``spec`` (conftest): thresholds 8 on the four upper concerns, 2 on the lower one (velocity).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pplc.channels import SAFETY_CONCERNS
 from pplc.reward.fidelity import flat_fidelity, limit_fidelity, near_limits
-from pplc.reward.spec import RewardSpec
-
-
-@pytest.fixture
-def spec() -> RewardSpec:
-    """Thresholds 8 on the four upper concerns, 2 on the lower one (velocity)."""
-    return RewardSpec(
-        channels=("rho", "i_cut", "i_pump", "vac", "vel"),
-        concerns=tuple(SAFETY_CONCERNS),
-        sides=tuple(SAFETY_CONCERNS.values()),
-        minimum=np.zeros(5),
-        maximum=np.full(5, 10.0),
-        goal=np.full(5, 5.0),
-        threshold=np.array([8.0, 8.0, 8.0, 8.0, 2.0]),
-        alarm=np.full(5, np.nan),
-    )
 
 
 def test_counts_recall_and_precision_per_concern(spec):

@@ -21,21 +21,6 @@ def run_reward(inputs, som_dir, outdir, params=None, log=lambda _: None):
     return reward_stage.run(inputs, outdir, parse(reward_stage.Params, params or {}, "reward"), log=log)
 
 
-@pytest.fixture
-def spec() -> RewardSpec:
-    """Range 0-10 on every channel (ĥ = h / 10), goal 5, thresholds 8 (upper) and 2 (velocity, lower)."""
-    return RewardSpec(
-        channels=("rho", "i_cut", "i_pump", "vac", "vel"),
-        concerns=tuple(SAFETY_CONCERNS),
-        sides=tuple(SAFETY_CONCERNS.values()),
-        minimum=np.zeros(5),
-        maximum=np.full(5, 10.0),
-        goal=np.full(5, 5.0),
-        threshold=np.array([8.0, 8.0, 8.0, 8.0, 2.0]),
-        alarm=np.array([9.5, 9.5, 9.5, 9.5, np.nan]),
-    )
-
-
 def _goal_plus(**kw) -> np.ndarray:
     h = np.full(5, 5.0)
     for i, name in enumerate(("rho", "i_cut", "i_pump", "vac", "vel")):

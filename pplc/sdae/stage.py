@@ -192,6 +192,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
                 f"the reward's safety channels {absent} are not among the selected channels",
                 file=inputs["selected"],
             )
+        safe_idx = [channels.index(c) for c in spec.channels]
     elif params.tail_weight > 0:
         log("sdae: no reward spec handed in: the rows near the safety limits are not weighted (tail_weight)")
     focus = [*(spec.channels if spec is not None else ()), *([target] if target in channels else [])]
@@ -200,7 +201,6 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     )
     sample_weight = None
     if params.tail_weight > 0 and spec is not None:
-        safe_idx = [channels.index(c) for c in spec.channels]
         h_train = X_train[:, safe_idx]
         near = near_limits(spec, h_train, h_train.mean(0), params.tail_band)
         sample_weight = 1.0 + params.tail_weight * near
@@ -260,7 +260,6 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         r2_focus = {c: sd_test["physical"][c]["r2"] for c in focus}
         limits = {"focus_channels": focus, "r2": r2_focus, "r2_min": float(min(r2_focus.values()))}
         if spec is not None:
-            safe_idx = [channels.index(c) for c in spec.channels]
             limits["decoded"] = limit_fidelity(spec, X_test[:, safe_idx], rec[n_train:, safe_idx])
             limits["definition"] = (
                 "held-out rows: the logged safety channels and the same rows encoded and decoded, each "
