@@ -29,7 +29,8 @@ What is ignored, and why: what differs between any two runs even when the result
   (Snakemake bookkeeping), any ``cache/`` folder and ``*.tmp`` (scratch); more with ``--ignore GLOB``
   (matched against the relative path and against the file or folder name);
 * keys of JSON and ``.pt`` dicts and table columns whose whole name is a timing (see ``TIMING_KEY``:
-  ``seconds``, ``fit_seconds``, ``wall_s``, ``elapsed``, ``duration``, ``steps_per_second``, ...;
+  ``seconds``, ``fit_seconds``, ``wall_s``, ``elapsed``, ``duration``, ``steps_per_second``,
+  ``ms_per_gradient_step``, ...;
   not a fact counted in seconds such as ``blocked_seconds``);
   more with ``--ignore-key NAME`` (a name or a glob).
 
@@ -57,7 +58,7 @@ IGNORED_FILES = ("mlflow.db", "*.tmp", ".snakemake*")
 # forced_stop_seconds_total) is a result, not a timing, and must be compared.
 TIMING_KEY = re.compile(
     r"^(secs?|time_s|wall(_s)?|elapsed(_s)?|(wall|fit|train|eval)_seconds"
-    r"|(seed_)?(updates|steps)_per_s(econd)?)$"
+    r"|(seed_)?(updates|steps)_per_s(econd)?|ms_per_[a-z_]+)$"
     r"|^seconds_"  # a timing named first: seconds_simulate, seconds_total
 )
 TIMING_NAMES = frozenset({"seconds", "duration"})

@@ -169,8 +169,14 @@ def test_a_fact_counted_in_seconds_is_compared_not_ignored_as_a_timing(trees):
     a, b = trees
     for root, blocked in ((a, 120), (b, 121)):
         write_json(
-            root / "raw" / "summary.json", {"seconds_simulate": float(blocked), "blocked_seconds": blocked}
+            root / "raw" / "summary.json",
+            {
+                "seconds_simulate": float(blocked),
+                "ms_per_gradient_step": blocked / 10,
+                "blocked_seconds": blocked,
+            },
         )
     proc = run(a, b)
     assert proc.returncode == 1, proc.stdout
     assert "blocked_seconds" in proc.stdout and "seconds_simulate" not in proc.stdout
+    assert "ms_per_gradient_step" not in proc.stdout
