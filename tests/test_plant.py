@@ -472,7 +472,10 @@ def test_operator_personality_and_reaction():
 
 def test_operator_drives_the_plant_within_normal_ranges(short_sim):
     s = summarize(short_sim)
-    assert s["stepping_stops"] + s["forced_stops_carriage_reset"] >= 2  # the operator's and the procedure's
+    # the procedure's stops show in any half hour; the operator's own (a chance per arc end) are
+    # checked over 12 h in test_twelve_hours_alarm_statistics (>= 15): in this half hour of seed 3
+    # there was one at a ride-out chance of 15 %, none at 30 %
+    assert s["forced_stops_carriage_reset"] >= 1
     assert s["share_normal_velocity"] > 0.8
     assert s["share_normal_density_dredging"] > 0.8
     assert s["share_normal_vacuum_dredging"] > 0.8

@@ -1226,7 +1226,7 @@ properties:
         type: number
         minimum: 0.0
         maximum: 1.0
-        default: 0.15
+        default: 0.3
         description: chance (at aggressiveness 0.5) that a warning is knowingly ridden out
       push_min_s:
         type: number
