@@ -59,8 +59,12 @@ PHYSICAL_DEFINITION = (
 
 def one_step(
     model: DynamicsModel, data: WindowData, tol: float, decoder: Decoder | None
-) -> tuple[dict, dict]:
-    """Held-out one-step scores (Table 2) and the ensemble-spread relation; (scores, uncertainty)."""
+) -> tuple[dict, dict, np.ndarray]:
+    """Held-out one-step scores (Table 2) and the ensemble-spread relation; (scores, uncertainty, mean).
+
+    ``mean``: the ensemble mean's prediction for every held-out window (``data.test``), what
+    :func:`limits` judges at one step.
+    """
     te = data.test
     last, true = data.codes[te], data.codes[te + 1]
     members = model.predict_members(data.histories(te), data.actions[te])  # (K, n, D)
@@ -113,7 +117,7 @@ def one_step(
         "within_2sigma": float(np.mean(err <= 2 * total)),
         "median_abs_z": float(np.median(err / np.maximum(total, 1e-12))),
     }
-    return out, unc
+    return out, unc, mean
 
 
 def spread_vs_error(std: np.ndarray, err: np.ndarray, code_std: np.ndarray, columns) -> dict:
@@ -205,13 +209,21 @@ LIMITS_DEFINITION = (
 
 
 def limits(
-    model: DynamicsModel, data: WindowData, sdae, spec, logged: np.ndarray, horizons, n_starts: int
+    model: DynamicsModel,
+    data: WindowData,
+    sdae,
+    spec,
+    logged: np.ndarray,
+    horizons,
+    n_starts: int,
+    one_step_mean: np.ndarray,
 ) -> dict:
     """Violation recall and precision of the learned world, per concern (:func:`limit_fidelity`).
 
     ``logged`` (len(data.frame), 5): the logged safety channels of every codes
     row (NaN where the logs hold none), in ``spec.channels`` order. Rows
-    without every logged channel are left out.
+    without every logged channel are left out. ``one_step_mean``: the ensemble mean
+    for the held-out windows, as :func:`one_step` returns it.
     """
     from pplc.reward.fidelity import limit_fidelity
 
@@ -225,8 +237,7 @@ def limits(
         return limit_fidelity(spec, logged[rows][keep], seen)
 
     out["decoded"] = judge(te + 1, data.codes[te + 1])
-    mean, _ = model.predict(data.histories(te), data.actions[te])
-    out["one_step"] = judge(te + 1, mean)
+    out["one_step"] = judge(te + 1, one_step_mean)  # predicted once, by one_step
     for h in horizons:
         t0 = rollout_starts(data.frame, data.window, int(h), n_starts)
         if len(t0) < 3:

@@ -70,13 +70,15 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     t_eval = time.perf_counter()
     with torch_session(seed, threads):
         decoder = Decoder(sdae, data.codes[data.train_rows])
-        one, uncertainty = one_step(model, data, tol, decoder)
+        one, uncertainty, one_mean = one_step(model, data, tol, decoder)
         roll = rollouts(model, data, hp["horizons"], hp["rollout_starts"], decoder, log)
         fidelity = None
         if inputs.get("reward") and inputs.get("logs"):
             spec = RewardSpec.load(inputs["reward"])
             logged = _logged_channels(inputs["logs"], data.frame, spec.channels)
-            fidelity = limits(model, data, sdae, spec, logged, params.limit_horizons, params.limit_starts)
+            fidelity = limits(
+                model, data, sdae, spec, logged, params.limit_horizons, params.limit_starts, one_mean
+            )
     eval_seconds = time.perf_counter() - t_eval
     train_seconds = float(model.meta["train_seconds"])
 
