@@ -24,6 +24,8 @@ STAGE_MODULES: dict[str, str] = {
     "offline-dataset": "pplc.offline.dataset",
     "offline-agent": "pplc.offline.stage",
     "pi": "pplc.controller.stage",
+    "evaluate-rollouts": "pplc.evaluate.rollouts",
+    "evaluate-validity": "pplc.evaluate.validity",
     "evaluate": "pplc.evaluate.stage",
     "report": "pplc.report.stage",
 }

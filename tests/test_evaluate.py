@@ -143,7 +143,7 @@ def test_plant_replay_restores_the_log_state_and_every_controller_meets_the_same
 def test_plant_rollouts_in_forked_workers_equal_those_in_process():
     """map_forked: results in task order, the same trajectories whatever ran before in the worker."""
     from pplc.evaluate.plant import operator_controller, replay, run_controller
-    from pplc.evaluate.stage import map_forked
+    from pplc.evaluate.rollouts import map_forked
     from pplc.plant.params import PlantParams
 
     plant, starts = replay(PlantParams(), 3, [60, 120, 200], warmup=5)
@@ -161,3 +161,67 @@ def test_plant_rollouts_in_forked_workers_equal_those_in_process():
             np.testing.assert_array_equal(a.setpoint_m_min, b.setpoint_m_min)
             np.testing.assert_array_equal(a.production_m3_h, b.production_m3_h)
     assert not np.array_equal(forked[1][0].h, forked[2][0].h)  # the controllers do differ
+
+
+def _parts(tmp_path, spec, starts=(5, 9)):
+    """Two evaluate-rollouts parts (td3 with two seeds, then the operator), learned and plant envs."""
+    from pplc.evaluate.rollouts import part_frame
+
+    rng = np.random.default_rng(0)
+    paths, originals = [], []
+    for name, seeds in (("td3", (1, 0)), ("operator", (-1,))):
+        trs = []
+        for env, n in (("plant", 12), ("learned", 8)):
+            for seed in seeds:
+                for start in starts:
+                    tr = _traj(n, h=rng.normal(100.0, 30.0, (n, 5)), production_m3_h=rng.uniform(0, 900, n),
+                               h0=rng.normal(100.0, 30.0, 5))  # fmt: skip
+                    tr.meta = {"controller": name, "seed": seed, "env": env, "start": start}
+                    trs.append(tr)
+        path = tmp_path / f"{name}.parquet"
+        part_frame(trs, list(spec.concerns)).to_parquet(path, index=False)
+        paths.append(path)
+        originals += trs
+    return paths, originals
+
+
+def test_parts_merge_back_to_the_same_trajectories_in_the_controllers_order(tmp_path):
+    """The parts are read exactly (float64, h0 kept): the operator first, the learned env first."""
+    from pplc.evaluate.stage import read_parts, summarise
+
+    spec = _spec()
+    paths, originals = _parts(tmp_path, spec)
+    merged = read_parts(paths, list(spec.concerns))
+    keys = [(t.meta["env"], t.meta["controller"], t.meta["seed"], t.meta["start"]) for t in merged]
+    assert keys[0] == ("learned", "operator", -1, 5) and keys[2] == ("learned", "td3", 0, 5)
+    assert keys[6][:2] == ("plant", "operator") and len(keys) == len(originals) == 12
+    by_key = {(t.meta["env"], t.meta["controller"], t.meta["seed"], t.meta["start"]): t for t in originals}
+    for tr in merged:
+        ref = by_key[(tr.meta["env"], tr.meta["controller"], tr.meta["seed"], tr.meta["start"])]
+        np.testing.assert_array_equal(tr.h, ref.h)
+        np.testing.assert_array_equal(tr.h0, ref.h0)
+        np.testing.assert_array_equal(tr.production_m3_h, ref.production_m3_h)
+        assert tr.swinging.dtype == bool and len(tr) == len(ref)
+    horizons = {"learned": [8], "plant": [6, 12]}
+    pd.testing.assert_frame_equal(
+        summarise(merged, spec, horizons).sort_values(["controller", "seed", "env", "horizon_s", "metric"],
+                                                      ignore_index=True),
+        summarise(originals, spec, horizons).sort_values(["controller", "seed", "env", "horizon_s", "metric"],
+                                                         ignore_index=True),
+    )  # fmt: skip
+
+
+def test_parts_of_different_evaluations_or_files_are_refused(tmp_path):
+    from pplc.evaluate.stage import read_parts
+    from pplc.io import UserInputError
+
+    spec = _spec()
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    paths, _ = _parts(tmp_path / "a", spec)
+    other, _ = _parts(tmp_path / "b", spec, starts=(5, 11))
+    with pytest.raises(UserInputError, match="different starts on the learned env"):
+        read_parts([paths[0], other[1]], list(spec.concerns))
+    pd.read_parquet(paths[1]).drop(columns=["h0_vacuum"]).to_parquet(tmp_path / "bad.parquet")
+    with pytest.raises(UserInputError, match=r"bad.parquet: missing column\(s\) h0_vacuum"):
+        read_parts([paths[0], tmp_path / "bad.parquet"], list(spec.concerns))

@@ -333,6 +333,8 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "offline_dataset",
         "offline_agent",
         "pi",
+        "evaluate_rollouts",
+        "evaluate_validity",
         "evaluate",
         "report",
     }
@@ -346,6 +348,9 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
             assert (
                 len(c.get_metric_history(s.info.run_id, "return")) == 3 and "return_last50" in s.data.metrics
             )
+    eval_runs = [r for r in runs if r.data.tags.get("rule") == "evaluate_rollouts"]
+    controllers = sorted(r.data.tags["wildcard.controller"] for r in eval_runs)
+    assert controllers == ["ddpg", "iql", "operator", "pi", "td3", "td3bc"]  # one job per controller
     arch_runs = [r for r in runs if r.data.tags.get("rule") == "dynamics"]
     assert sorted(r.data.tags["wildcard.arch"] for r in arch_runs) == ["conventional", "improved"]
     for r in arch_runs:  # the same metric names, so MLflow's compare view lines them up

@@ -1,31 +1,23 @@
-"""The ``evaluate`` stage: operator, PI, DDPG and TD3 on the learned model and the plant (§5.3, Fig. 13).
+"""The ``evaluate`` stage: operator, PI, DDPG, TD3 and the offline baselines compared (§5.3, Fig. 13).
 
-The source judged its controller only in its own learned model. This stage
-does that too, and then judges every controller on the ground-truth plant
-the logs came from, from the same held-out starts:
+The source judged its controller only in its own learned model. The
+evaluation does that too, and then judges every controller on the
+ground-truth plant the logs came from, from the same held-out starts. It is
+three kinds of job:
 
-- **Starts**: ``starts`` evenly spaced rows of the held-out (test) split that
-  end a window of the model's length inside one run, with the operator
-  dredging and ``horizon_s`` rows of the run left (the operator's logged
-  setpoints cover the learned rollout).
-- **Learned env** (:mod:`pplc.evaluate.learned`): ``horizon_s`` steps with the
-  agents' transition noise, the same noise seeds for every controller: the
-  operator's logged setpoints replayed, the PI loop on the decoded channels,
-  every policy of every algorithm and seed.
-- **Plant** (:mod:`pplc.evaluate.plant`, only when the logs are the embedded
-  dredger's): the operator model continuing, the PI loop and every policy
-  through the deployable :class:`pplc.controller.Controller` on the raw rows
-  (sensor faults included), for ``long_horizon_s``; the summary reports the
-  first ``horizon_s`` and the whole.
-- **Validity** (:mod:`pplc.evaluate.validity`): step responses of the
-  learned model against the plant.
+- ``evaluate-rollouts`` (:mod:`pplc.evaluate.rollouts`), one per controller:
+  its rollouts on the learned env and on the plant;
+- ``evaluate-validity`` (:mod:`pplc.evaluate.validity`): step responses of the
+  learned model against the plant;
+- ``evaluate`` (this module): merges the controllers' rollouts into the
+  comparison.
 
-Writes ``summary.csv`` (long: controller, seed (−1: pooled or none), env,
-horizon_s, metric, mean, lo, hi, n; the interval is a 95 % bootstrap over
-starts, and over starts × seeds for the pooled rows), ``rollouts.parquet``
-(every second of every rollout), ``validity.csv`` and the figures
-``fig13_learned.png``, ``fig13_plant.png``, ``production_violations.png``,
-``validity.png``. See ``docs/evaluation.md``.
+This stage writes ``summary.csv`` (long: controller, seed (−1: pooled or
+none), env, horizon_s, metric, mean, lo, hi, n; the interval is a 95 %
+bootstrap over starts, and over starts × seeds for the pooled rows),
+``rollouts.parquet`` (every second of every rollout, float32) and the figures
+``fig13_learned.png``, ``fig13_plant.png`` and ``production_violations.png``.
+See ``docs/evaluation.md``.
 """
 
 from __future__ import annotations
@@ -37,20 +29,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import WORLD_INPUTS, load_world
 from pplc.evaluate.trajectory import ARRAYS, interval, measure
-from pplc.io import UserInputError, read_json, save_figure, write_csv, write_parquet
+from pplc.io import UserInputError, save_figure, write_csv, write_parquet
 from pplc.params import param, section
 from pplc.plant.params import PlantParams
 from pplc.stage import Input, Stage, StageResult
 
-#: Noise seeds of the learned rollouts, one per start, the same for every controller.
-NOISE_SEED_BASE = 20_000
-
 
 @dataclass(frozen=True)
 class Params:
-    """Operator, PI, DDPG and TD3 from the same held-out starts, on the learned model and the plant."""
+    """Every controller from the same held-out starts, on the learned model and the plant."""
 
     starts: int = param(20, "Held-out start rows (evenly spaced over the test split).", minimum=1)
     horizon_s: int = param(500, "Horizon on the learned env and the short one on the plant (s).", minimum=10)
@@ -93,23 +81,6 @@ class Params:
     )
 
 
-def heldout_starts(world, horizon: int, n: int) -> np.ndarray:
-    """Up to ``n`` evenly spaced test rows ending a window in one run, dredging, ``horizon`` rows left."""
-    from pplc.agents.fixed_starts import fixed_starts
-
-    try:
-        return fixed_starts(world, horizon, n, split="test")
-    except ValueError as exc:
-        raise UserInputError(f"{exc}; lower evaluate.horizon_s or hold out more logs") from None
-
-
-def load_policies(paths) -> list[dict]:
-    """Every policy file, in (algo, seed) order."""
-    from pplc.controller.policy import load_policy
-
-    return sorted((load_policy(p) for p in paths), key=lambda d: (d["algo"], d["seed"]))
-
-
 def summarise(trajectories, spec, horizons: dict[str, list[int]]) -> pd.DataFrame:
     """Per controller × seed × env × horizon × metric: mean and 95 % interval over starts (long)."""
     per_run = []
@@ -138,8 +109,8 @@ def summarise(trajectories, spec, horizons: dict[str, list[int]]) -> pd.DataFram
     return pd.DataFrame(rows)
 
 
-def rollouts_frame(trajectories, concerns) -> pd.DataFrame:
-    """Every second of every rollout (float32), for plotting and re-analysis."""
+def rollouts_frame(trajectories, concerns, dtype=np.float32) -> pd.DataFrame:
+    """Every second of every rollout (float32 by default), for plotting and re-analysis."""
     frames = []
     for tr in trajectories:
         n = len(tr)
@@ -154,9 +125,9 @@ def rollouts_frame(trajectories, concerns) -> pd.DataFrame:
             v = getattr(tr, key)
             if key == "h":
                 for i, c in enumerate(concerns):
-                    d[c] = v[:, i].astype(np.float32)
+                    d[c] = v[:, i].astype(dtype)
             else:
-                d[key] = v.astype(np.float32) if v.dtype.kind == "f" else v
+                d[key] = v.astype(dtype) if v.dtype.kind == "f" else v
         frames.append(pd.DataFrame(d))
     out = pd.concat(frames, ignore_index=True)
     for c in ("controller", "env"):
@@ -181,66 +152,76 @@ def _headline(summary: pd.DataFrame, log) -> dict:
     return metrics
 
 
+#: The order of the controllers in the outputs: the operator, the PI loop, then the algorithms by name.
+_FIRST = {"operator": 0, "pi": 1}
+
+
+def read_parts(paths, concerns) -> list:
+    """The trajectories of every ``evaluate-rollouts`` part, learned env first, in the controllers' order."""
+    from pplc.evaluate.trajectory import Trajectory
+
+    need = ["controller", "seed", "env", "start", "t_s", *ARRAYS[:1], *concerns, *ARRAYS[2:]]
+    need += [f"h0_{c}" for c in concerns]
+    trajectories = []
+    for path in paths:
+        frame = pd.read_parquet(path)
+        missing = [c for c in need if c not in frame.columns]
+        if missing:
+            names = ", ".join(missing)
+            raise UserInputError(f"{path}: missing column(s) {names} of an evaluate-rollouts part")
+        cols = {c: frame[c].to_numpy() for c in frame.columns}
+        bounds = [*np.flatnonzero(cols["t_s"] == 1), len(frame)]
+        if not len(frame) or bounds[0] != 0:
+            raise UserInputError(f"{path}: column t_s, row 0: a part's rollouts start at t_s = 1")
+        for a, b in zip(bounds[:-1], bounds[1:]):
+            arrays = {key: cols[key][a:b] for key in ARRAYS if key != "h"}
+            arrays["h"] = np.column_stack([cols[c][a:b] for c in concerns])
+            meta = {"controller": str(cols["controller"][a]), "seed": int(cols["seed"][a]),
+                    "env": str(cols["env"][a]), "start": int(cols["start"][a])}  # fmt: skip
+            h0 = np.array([cols[f"h0_{c}"][a] for c in concerns], dtype=float)
+            trajectories.append(Trajectory(**arrays, h0=h0, meta=meta))
+    envs = {"learned": 0, "plant": 1}
+    order = sorted(
+        range(len(trajectories)),
+        key=lambda i: (envs.get(trajectories[i].meta["env"], 2),
+                       _FIRST.get(trajectories[i].meta["controller"], 2), trajectories[i].meta["controller"],
+                       trajectories[i].meta["seed"], i),
+    )  # fmt: skip
+    trajectories = [trajectories[i] for i in order]
+    _check_same_starts(trajectories, paths)
+    return trajectories
+
+
+def _check_same_starts(trajectories, paths) -> None:
+    """Every controller was run from the same starts in each env (parts of one evaluation)."""
+    seen: dict = {}
+    for tr in trajectories:
+        key = (tr.meta["controller"], tr.meta["seed"], tr.meta["env"])
+        seen.setdefault(tr.meta["env"], {}).setdefault(key, []).append(tr.meta["start"])
+    for env, per in seen.items():
+        sets = {tuple(v) for v in per.values()}
+        if len(sets) > 1:
+            raise UserInputError(
+                f"{', '.join(map(str, paths))}: the parts were run from different starts on the {env} env "
+                "(parts of different evaluations)"
+            )
+
+
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
     """Stage ``evaluate`` (see the module docstring)."""
-    import torch
+    from pplc.evaluate import figures
+    from pplc.reward.spec import RewardSpec
 
-    from pplc.envs.vector import LearnedDredgerVectorEnv
-    from pplc.evaluate import figures, learned
-
-    torch.set_num_threads(1)  # the plant rollouts run in ``threads`` processes, one torch thread each
     t_start = time.perf_counter()
     outdir = Path(outdir)
-    world = load_world(inputs)
-    spec = world.spec
-    policies = load_policies(inputs["policies"])
-    starts = heldout_starts(world, params.horizon_s, params.starts)
-    n = len(starts)
-    on_plant = bool(inputs.get("summary"))
-    plant_summary = read_json(inputs["summary"]) if on_plant else None
-    diameter = params.pipe_diameter_m
-    if diameter is None and on_plant:
-        diameter = params.plant.vessel.pipeline.discharge_diameter_m
-    pi_factory = _pi_factory(inputs, world, params)
-    log(f"evaluate: {n} held-out starts, {len(policies)} policies, PI {'yes' if pi_factory else 'no'}, "
+    spec = RewardSpec.load(inputs["reward"])
+    trajectories = read_parts(inputs["parts"], list(spec.concerns))
+    starts = sorted({tr.meta["start"] for tr in trajectories if tr.meta["env"] == "learned"})
+    on_plant = any(tr.meta["env"] == "plant" for tr in trajectories)
+    controllers = list(dict.fromkeys((tr.meta["controller"], tr.meta["seed"]) for tr in trajectories))
+    log(f"evaluate: {len(starts)} held-out starts, {len(controllers)} controllers × seeds, "
         f"plant {'yes' if on_plant else 'no (own logs)'}")  # fmt: skip
-
-    # ---------------------------------------------------------------- learned env
-    env_kw = dict(
-        transition_noise=params.transition_noise,
-        sample_member=params.sample_member,
-        rate_limit_m_min_per_s=params.rate_limit_m_min_per_s,
-        rate_limit_percentile=params.rate_limit_percentile,
-    )
-    envs = LearnedDredgerVectorEnv(n, world=world, horizon=params.horizon_s, **env_kw)
-    amap = envs.action_map
-    noise_seeds = [NOISE_SEED_BASE + i for i in range(n)]
-    learned_ctrls = [("operator", -1, learned.operator_act(world, amap, starts))]
-    if pi_factory:
-        learned_ctrls.append(("pi", -1, learned.row_controller_act(pi_factory, world, amap, n)))
-    learned_ctrls += [(p["algo"], int(p["seed"]), learned.policy_act(p["actor"])) for p in policies]
-    trajectories = []
-    for name, s, act in learned_ctrls:
-        meta = {"controller": name, "seed": s, "env": "learned"}
-        trajectories += learned.rollout(envs, starts, noise_seeds, act, params.horizon_s, diameter, meta)
-    log(f"evaluate: learned env done ({time.perf_counter() - t_start:.0f} s)")
-
     horizons = {"learned": [params.horizon_s], "plant": sorted({params.horizon_s, params.long_horizon_s})}
-    validity_df = None
-    if on_plant:
-        from pplc.evaluate.plant import replay
-
-        plant, pstarts = replay(
-            params.plant, int(plant_summary["seed"]), _plant_second(world, starts), params.warmup_s
-        )
-        log(f"evaluate: plant replayed to {len(pstarts)} starts ({time.perf_counter() - t_start:.0f} s)")
-        trajectories += _plant_rollouts(
-            inputs, params, plant, starts, pstarts, policies, pi_factory, log, workers=threads
-        )
-        log(f"evaluate: plant done ({time.perf_counter() - t_start:.0f} s)")
-        validity_df = _validity(world, params, plant, starts, pstarts, amap, env_kw)
-        log(f"evaluate: validity done ({time.perf_counter() - t_start:.0f} s)")
-
     summary = summarise(trajectories, spec, horizons)
     write_csv(outdir / "summary.csv", summary)
     write_parquet(outdir / "rollouts.parquet", rollouts_frame(trajectories, list(spec.concerns)))
@@ -259,13 +240,9 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         figures.plot_production_violations(summary, "plant" if on_plant else "learned"),
     )
     artifacts.append(outdir / "production_violations.png")
-    if validity_df is not None:
-        write_csv(outdir / "validity.csv", validity_df)
-        save_figure(outdir / "validity.png", figures.plot_validity(validity_df))
-        artifacts += [outdir / "validity.csv", outdir / "validity.png"]
     metrics = _headline(summary, log)
     metrics["wall_seconds"] = time.perf_counter() - t_start
-    return StageResult(metrics=metrics, params={"starts": [int(s) for s in starts]}, artifacts=artifacts)
+    return StageResult(metrics=metrics, params={"starts": starts}, artifacts=artifacts)
 
 
 def _one_start(trajectories, start: int) -> dict:
@@ -280,114 +257,12 @@ def _one_start(trajectories, start: int) -> dict:
     return shown
 
 
-def _pi_factory(inputs, world, params):
-    """A factory of the fitted PI controller (``pi/controller.json``), or None when none is handed in."""
-    if not inputs.get("pi"):
-        return None
-    from pplc.controller import PIController
-
-    return lambda: PIController.load(inputs["pi"])
-
-
-def _plant_second(world, rows) -> np.ndarray:
-    """The plant second (log row of the raw logs) of codes rows: seconds since the log's start."""
-    from pplc.plant.params import LOG_START
-
-    ts = pd.to_datetime(world.frame["timestamp"].to_numpy()[np.asarray(rows)])
-    return ((ts - pd.Timestamp(LOG_START)) // pd.Timedelta(seconds=1)).to_numpy().astype(int)
-
-
-def _plant_rollouts(inputs, params, plant, starts, pstarts, policies, pi_factory, log, workers: int = 1):
-    """Every controller from every start on the plant, controller by controller in ``workers`` processes.
-
-    Each rollout restores the plant from its start's snapshot and resets its
-    controller, so a controller's trajectories do not depend on which ran
-    before it, nor in which process: the result is the same for any ``workers``.
-    """
-    from pplc.controller import Controller
-    from pplc.evaluate import plant as P
-    from pplc.plant.instruments import CHANNEL_NAMES
-
-    max_sp = float(params.plant.vessel.swing.max_speed_m_min)
-    ctrls = [("operator", -1, P.operator_controller)]
-    if pi_factory:
-        ctrls.append(("pi", -1, lambda st: P.row_controller(pi_factory(), st, CHANNEL_NAMES)))
-    controllers = Controller.for_policies(
-        policies, inputs["sdae"], inputs["channels"], inputs["ingest_report"], inputs["logs"]
-    )
-    for p, ctrl in zip(policies, controllers):
-        ctrls.append((p["algo"], int(p["seed"]), lambda st, c=ctrl: P.row_controller(c, st, CHANNEL_NAMES)))
-
-    def controller_rollouts(i: int):
-        name, s, make = ctrls[i]
-        t0, out = time.perf_counter(), []
-        for row, st in zip(starts, pstarts):
-            meta = {"controller": name, "seed": s, "env": "plant", "log_row": int(row)}
-            tr = P.run_controller(plant, st, make(st), params.long_horizon_s, max_sp, meta)
-            tr.meta["start"] = int(row)  # the codes row, as in the learned env
-            out.append(tr)
-        return out, time.perf_counter() - t0
-
-    out = []
-    for (name, s, _), (trs, secs) in zip(ctrls, map_forked(controller_rollouts, len(ctrls), workers)):
-        log(f"evaluate: plant {name} seed {s}: {len(starts)} starts in {secs:.0f} s")
-        out += trs
-    return out
-
-
-_TASK = None  # the function the forked workers of map_forked call (inherited, never pickled)
-
-
-def _run_task(i: int):
-    return _TASK(i)
-
-
-def map_forked(fn, n: int, workers: int) -> list:
-    """``[fn(0), ..., fn(n - 1)]``, in ``workers`` forked processes when more than one.
-
-    Forked, the workers inherit ``fn`` with everything it closes over (the
-    plant, its snapshots, the loaded controllers): nothing is pickled on the
-    way in, only the results come back, in order.
-    """
-    global _TASK
-    if workers <= 1 or n <= 1:
-        return [fn(i) for i in range(n)]
-    import multiprocessing
-
-    _TASK = fn
-    try:
-        with multiprocessing.get_context("fork").Pool(min(workers, n)) as pool:
-            return pool.map(_run_task, range(n), chunksize=1)
-    finally:
-        _TASK = None
-
-
-def _validity(world, params, plant, starts, pstarts, amap, env_kw):
-    from pplc.envs.vector import LearnedDredgerVectorEnv
-    from pplc.evaluate import validity
-
-    holds = sorted(params.step_holds_s)
-    plant_out = validity.plant_steps(plant, pstarts, amap, params.step_factors, holds, params.step_average_s)
-    envs = LearnedDredgerVectorEnv(
-        len(starts), world=world, horizon=max(holds), **{**env_kw, "transition_noise": 0.0}
-    )
-    learned_out = validity.learned_steps(
-        envs, starts, amap, params.step_factors, holds, params.step_average_s
-    )
-    channels = ["concentration", *world.spec.channels]
-    return validity.validity_table(plant_out, learned_out, channels)
-
-
 STAGE = Stage(
     name="evaluate",
-    help="operator, PI, DDPG and TD3 from held-out starts on the learned model and the plant (source §5.3)",
+    help="every controller's rollouts compared on the learned model and the plant (source §5.3, Fig. 13)",
     inputs={
-        **WORLD_INPUTS,
-        "policies": Input("agents/{algo}/seed{s}/policy.pt of every algorithm and seed", many=True),
-        "ingest_report": Input("clean/report.json (ingest's repairs the controller applies online)"),
-        "logs": Input("clean/logs.parquet (the training rows the controller's guard is fitted on)"),
-        "pi": Input("pi/controller.json (the fitted PI loop)", optional=True),
-        "summary": Input("raw/summary.json (the logs are the plant's: evaluate on it)", optional=True),
+        "parts": Input("eval/parts/{controller}.parquet of every controller (evaluate-rollouts)", many=True),
+        "reward": Input("reward's spec.json (eq. 14-19: what is measured)"),
     },
     params=Params,
     run=run,

@@ -14,14 +14,25 @@ The learned model runs without transition noise (its mean response); the
 plant with its disturbances. A start where the plant's procedure forced a
 stop during the hold is left out of that hold's comparison (the learned model
 knows nothing of the procedure's schedule): ``n`` says how many starts count.
+
+The ``evaluate-validity`` stage runs this from the evaluation's held-out
+starts (only when the logs are the embedded dredger's) and writes
+``validity.csv`` and ``validity.png``.
 """
 
 from __future__ import annotations
 
+import time
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 
+from pplc.agents.stage import WORLD_INPUTS
 from pplc.evaluate.plant import PlantStart, truth
+from pplc.evaluate.stage import Params
+from pplc.io import read_json, save_figure, write_csv
+from pplc.stage import Input, Stage, StageResult
 
 
 def _changes(series: np.ndarray, start_value: np.ndarray, holds, average_s: int) -> dict[int, np.ndarray]:
@@ -104,3 +115,55 @@ def validity_table(plant_out: dict, learned_out: dict, channels) -> pd.DataFrame
                 }
             )
     return pd.DataFrame(rows)
+
+
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``evaluate-validity``: the step responses from the evaluation's starts, learned vs plant."""
+    import torch
+
+    from pplc.agents.stage import load_world
+    from pplc.envs.vector import LearnedDredgerVectorEnv
+    from pplc.evaluate import figures
+    from pplc.evaluate.plant import replay
+    from pplc.evaluate.rollouts import env_kwargs, heldout_starts, plant_second
+
+    torch.set_num_threads(1)
+    t_start = time.perf_counter()
+    world = load_world(inputs)
+    starts = heldout_starts(world, params.horizon_s, params.starts)
+    plant_summary = read_json(inputs["summary"])
+    rows = plant_second(world, starts)
+    plant, pstarts = replay(params.plant, int(plant_summary["seed"]), rows, params.warmup_s)
+    holds = sorted(params.step_holds_s)
+    kw = {**env_kwargs(params), "transition_noise": 0.0}
+    envs = LearnedDredgerVectorEnv(len(starts), world=world, horizon=max(holds), **kw)
+    amap = envs.action_map
+    plant_out = plant_steps(plant, pstarts, amap, params.step_factors, holds, params.step_average_s)
+    learned_out = learned_steps(envs, starts, amap, params.step_factors, holds, params.step_average_s)
+    table = validity_table(plant_out, learned_out, ["concentration", *world.spec.channels])
+    outdir = Path(outdir)
+    write_csv(outdir / "validity.csv", table)
+    save_figure(outdir / "validity.png", figures.plot_validity(table))
+    longest = table[table["hold_s"] == max(holds)]
+    metrics = {"wall_seconds": time.perf_counter() - t_start}
+    metrics[f"sign_agreement_{max(holds)}s_mean"] = float(longest["sign_agreement"].mean())
+    log(f"evaluate-validity: {len(starts)} starts, {len(table)} rows; sign agreement at {max(holds)} s "
+        f"{metrics[f'sign_agreement_{max(holds)}s_mean']:.2f} on average")  # fmt: skip
+    return StageResult(
+        metrics=metrics,
+        params={"starts": [int(s) for s in starts]},
+        artifacts=[outdir / "validity.csv", outdir / "validity.png"],
+    )
+
+
+STAGE = Stage(
+    name="evaluate-validity",
+    help="step responses of the learned model against the plant from the held-out starts",
+    inputs={
+        **WORLD_INPUTS,
+        "summary": Input("raw/summary.json (the plant's seed: only the embedded dredger's logs have one)"),
+    },
+    params=Params,
+    run=run,
+    config_section="evaluate",
+)

@@ -38,6 +38,10 @@ PRIORITY = {"som": 3, "reward": 3, "improved": 2, "td3": 2, "ddpg": 1, "evaluate
 # The PI fit takes the action map of a policy (every policy has the world's): that of the
 # shorter job, so the fit runs while TD3 is still training.
 PI_POLICY_ALGO = "ddpg" if "ddpg" in ALGOS else ALGOS[0]
+# The controllers the evaluation compares, one rollouts job each. The job of the agent that trains
+# longest (TD3) is the one on the critical path; the others run beside its training.
+EVAL_CONTROLLERS = ["operator", "pi", *ALGOS, *OFFLINE_ALGOS]
+LAST_AGENT = "td3" if "td3" in ALGOS else ALGOS[-1]
 
 
 def out(path):

@@ -1,49 +1,46 @@
-# Evaluation (source §5.3, Fig. 13): the operator, the PI loop, DDPG and TD3 from the same
-# held-out starts, on the learned model and (for the embedded dredger's logs) on the plant.
+# Evaluation (source §5.3, Fig. 13): the operator, the PI loop, DDPG, TD3 and the offline
+# baselines from the same held-out starts, on the learned model and (for the embedded dredger's
+# logs) on the plant. One rollouts job per controller, so that all but TD3's run while TD3 is
+# still training; the validity of the learned model is a job of its own; `evaluate` merges.
 
 
-def eval_inputs(wildcards):
-    """The learned world, every policy, the PI loop, and the plant's summary when the logs are its."""
-    inputs = {
+def world_inputs():
+    """The learned world every evaluation job loads."""
+    return {
         "codes": out("sdae/codes.parquet"),
         "sdae": out("sdae/model.pt"),
         "dynamics": out("dynamics/improved/model.pt"),
         "reward": out("reward/spec.json"),
         "channels": out("clean/channels.csv"),
-        "policies": expand(
-            out("agents/{algo}/seed{seed}/policy.pt"), algo=ALGOS, seed=SEEDS
+    }
+
+
+def controller_policies(controller):
+    """The policy files of one controller (every seed of an algorithm); none for operator and PI."""
+    if controller in ALGOS:
+        return expand(out("agents/{c}/seed{seed}/policy.pt"), c=controller, seed=SEEDS)
+    if controller in OFFLINE_ALGOS:
+        return expand(
+            out("offline/{c}/seed{seed}/policy.pt"), c=controller, seed=OFFLINE_SEEDS
         )
-        + expand(
-            out("offline/{algo}/seed{seed}/policy.pt"),
-            algo=OFFLINE_ALGOS,
-            seed=OFFLINE_SEEDS,
-        ),
+    return []
+
+
+def rollouts_inputs(wildcards):
+    """The world, the controller (its policies or the PI loop), and the plant's summary when the logs are its."""
+    inputs = {
+        **world_inputs(),
         "ingest_report": out("clean/report.json"),
         "logs": out("clean/logs.parquet"),
-        "pi": out("pi/controller.json"),
     }
+    policies = controller_policies(wildcards.controller)
+    if policies:
+        inputs["policies"] = policies
+    if wildcards.controller == "pi":
+        inputs["pi"] = out("pi/controller.json")
     if USE_PLANT:
         inputs["summary"] = out("raw/summary.json")
     return inputs
-
-
-def eval_plant_outputs():
-    """Fig. 13 on the plant and the validity table: only when the logs are the plant's."""
-    if not USE_PLANT:
-        return {}
-    return {
-        "fig13_plant": report(
-            out("eval/fig13_plant.png"),
-            category="6 Evaluation",
-            caption="../report/fig13_plant.rst",
-        ),
-        "validity": out("eval/validity.csv"),
-        "validity_png": report(
-            out("eval/validity.png"),
-            category="6 Evaluation",
-            caption="../report/validity.rst",
-        ),
-    }
 
 
 rule pi:
@@ -70,9 +67,81 @@ rule pi:
         "{params.py} -m pplc pi {params.cli} 2> {log}"
 
 
+def rollouts_threads(wildcards):
+    """The last agent's job takes ``evaluate.threads`` cores; the others one."""
+    return config["evaluate"]["threads"] if wildcards.controller == LAST_AGENT else 1
+
+
+rule evaluate_rollouts:
+    input:
+        unpack(rollouts_inputs),
+    output:
+        out("eval/parts/{controller}.parquet"),
+    log:
+        out("logs/evaluate_rollouts_{controller}.log"),
+    benchmark:
+        out("benchmarks/evaluate_rollouts_{controller}.tsv")
+    wildcard_constraints:
+        controller="|".join(EVAL_CONTROLLERS),
+    # The last agent's job is on the critical path: it takes the cores and goes first; the others
+    # run on the core the shorter training jobs leave free.
+    priority: lambda wildcards: PRIORITY["evaluate"] if wildcards.controller == LAST_AGENT else 0
+    threads: rollouts_threads
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    params:
+        py=PY,
+        cli=stage_args("evaluate-rollouts", "eval/parts"),
+    shell:
+        "{params.py} -m pplc evaluate-rollouts {params.cli} 2> {log}"
+
+
+rule evaluate_validity:
+    input:
+        **world_inputs(),
+        summary=out("raw/summary.json"),
+    output:
+        validity=out("eval/validity.csv"),
+        validity_png=report(
+            out("eval/validity.png"),
+            category="6 Evaluation",
+            caption="../report/validity.rst",
+        ),
+    log:
+        out("logs/evaluate_validity.log"),
+    benchmark:
+        out("benchmarks/evaluate_validity.tsv")
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=15,
+    params:
+        py=PY,
+        cli=stage_args("evaluate-validity", "eval"),
+    shell:
+        "{params.py} -m pplc evaluate-validity {params.cli} 2> {log}"
+
+
+def eval_plant_outputs():
+    """Fig. 13 on the plant: only when the logs are the plant's."""
+    if not USE_PLANT:
+        return {}
+    return {
+        "fig13_plant": report(
+            out("eval/fig13_plant.png"),
+            category="6 Evaluation",
+            caption="../report/fig13_plant.rst",
+        ),
+    }
+
+
 rule evaluate:
     input:
-        unpack(eval_inputs),
+        parts=expand(
+            out("eval/parts/{controller}.parquet"), controller=EVAL_CONTROLLERS
+        ),
+        reward=out("reward/spec.json"),
     output:
         **eval_plant_outputs(),
         summary=out("eval/summary.csv"),
@@ -92,10 +161,10 @@ rule evaluate:
     benchmark:
         out("benchmarks/evaluate.tsv")
     priority: PRIORITY["evaluate"]
-    threads: config["evaluate"]["threads"]
+    threads: 1
     resources:
-        mem_mb=2000,
-        runtime=60,
+        mem_mb=3000,
+        runtime=15,
     params:
         py=PY,
         cli=stage_args("evaluate", "eval"),

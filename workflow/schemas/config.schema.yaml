@@ -827,8 +827,7 @@ properties:
           the rate limit.'
   evaluate:
     type: object
-    description: Operator, PI, DDPG and TD3 from the same held-out starts, on the learned model and the
-      plant.
+    description: Every controller from the same held-out starts, on the learned model and the plant.
     additionalProperties: false
     default: {}
     properties:
