@@ -33,8 +33,11 @@ SDAE_CHANNELS = ["cv_pct", *SAFETY.values(), "air_temp_degc", "gear_mode"]
 WINDOW, CODE_DIM = 3, 3
 
 
-def build_results(root: Path, n: int = 400) -> Path:
-    """A results root with what the controllers read: clean logs, channels, report, SDAE, policy, spec."""
+def build_results(root: Path, n: int = 400, explicit=()) -> Path:
+    """A results root with what the controllers read: clean logs, channels, report, SDAE, policy, spec.
+
+    ``explicit``: channels the SDAE carries beside its code (the policy then acts on the longer code).
+    """
     import dataclasses
 
     from pplc.sdae.estimator import SDAE
@@ -56,10 +59,13 @@ def build_results(root: Path, n: int = 400) -> Path:
         },
     )
     train = frame.iloc[: int(0.8 * n)]
-    sdae = SDAE(hidden=(8,), code_dim=CODE_DIM, pretrain_epochs=0, finetune_epochs=2, batch_size=64)
+    sdae = SDAE(
+        hidden=(8,), code_dim=CODE_DIM, pretrain_epochs=0, finetune_epochs=2, batch_size=64, explicit=explicit
+    )
     sdae.fit(train[SDAE_CHANNELS]).save(root / "sdae/model.pt")
+    n_codes = sdae.n_codes
     gen = torch.Generator().manual_seed(0)
-    sizes = [WINDOW * CODE_DIM, 16, 16, 1]
+    sizes = [WINDOW * n_codes, 16, 16, 1]
     actor = {}
     for k, (a, b) in enumerate(zip(sizes[:-1], sizes[1:])):
         actor[f"{2 * k}.weight"] = torch.randn(b, a, generator=gen) / math.sqrt(a)
@@ -72,10 +78,10 @@ def build_results(root: Path, n: int = 400) -> Path:
         "actor": actor,
         "hidden": [16, 16],
         "window": WINDOW,
-        "code_dim": CODE_DIM,
-        "code_columns": [f"code_{i}" for i in range(CODE_DIM)],
-        "obs_mean": torch.randn(CODE_DIM, generator=gen) * 0.1,
-        "obs_std": torch.rand(CODE_DIM, generator=gen) + 0.5,
+        "code_dim": n_codes,
+        "code_columns": [f"code_{i}" for i in range(n_codes)],
+        "obs_mean": torch.randn(n_codes, generator=gen) * 0.1,
+        "obs_std": torch.rand(n_codes, generator=gen) + 0.5,
         "action": {
             "channel": "swing_m_min",
             "low_m_min": 0.0,
@@ -143,6 +149,21 @@ def test_numpy_networks_match_sdae_encode_and_policy_forward(results, clean):
     obs = np.random.default_rng(0).normal(size=(20, WINDOW * CODE_DIM)).astype(np.float32)
     ref = policy_forward(policy["actor"], obs).numpy()[:, 0]
     np.testing.assert_allclose([c.actor(o)[0] for o in obs], ref, atol=1e-6)
+
+
+def test_with_explicit_channels_the_code_carries_them_as_sdae_encode_does(tmp_path):
+    """An SDAE with explicit channels: the controller's code is [learned code, standardised channels]."""
+    from pplc.sdae.estimator import SDAE
+
+    root = build_results(tmp_path / "r", explicit=["cv_pct", SAFETY["vacuum"]])
+    c = Controller.load(root)
+    sdae = SDAE.load(root / "sdae/model.pt")
+    X = pd.read_parquet(root / "clean/logs.parquet")[SDAE_CHANNELS].to_numpy(float)[:50]
+    mine = np.stack([c.encode(x) for x in X])
+    assert mine.shape == (50, CODE_DIM + 2)
+    np.testing.assert_allclose(mine, sdae.encode(X), atol=1e-6)
+    setpoint, _ = c.act(rows_of(pd.read_parquet(root / "clean/logs.parquet"))[0])
+    assert math.isfinite(setpoint)
 
 
 # --------------------------------------------------------------------------- consistency with training

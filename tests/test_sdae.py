@@ -381,3 +381,76 @@ def test_without_the_reward_spec_only_the_target_is_weighted(small, tmp_path):
     assert weights[TARGET] == 20.0 and sum(w == 1.0 for w in weights.values()) == len(weights) - 1
     assert m["limits"]["focus_channels"] == [TARGET] and "decoded" not in m["limits"]
     assert any("not weighted (tail_weight)" in s for s in lines)
+
+
+def test_explicit_channels_are_carried_beside_the_code_and_read_back_exactly(small, tmp_path):
+    """``explicit``: encode appends the standardised channels, decode returns them, eq. 8 leaves them out."""
+    df, sel = small
+    X = df[sel["channels"]]
+    carried = [TARGET, *SAFETY.values()][:3]
+    model = SDAE(**dict(FAST, finetune_epochs=5), explicit=carried, seed=3).fit(X.iloc[:2400])
+    assert model.n_codes == 5 + 3
+    codes = model.encode(X)
+    idx = [sel["channels"].index(c) for c in carried]
+    z = ((X.to_numpy() - model.mean_) / model.scale_)[:, idx]
+    np.testing.assert_array_equal(codes[:, 5:], z.astype(np.float32).astype(np.float64))
+    rec = model.decode(codes)
+    back = (rec[:, idx] - model.mean_[idx]) / model.scale_[idx]
+    np.testing.assert_allclose(back, z, rtol=0, atol=1e-6)  # exact to float32
+    # the other channels come from the decoder of the learned code alone
+    other = codes.copy()
+    other[:, 5:] = 0.0
+    rest = [i for i in range(X.shape[1]) if i not in idx]
+    np.testing.assert_array_equal(model.decode(other)[:, rest], rec[:, rest])
+    loaded = SDAE.load(model.save(tmp_path / "model.pt"))
+    assert loaded.explicit == tuple(carried) and np.array_equal(loaded.encode(X), codes)
+    with pytest.raises(ValueError, match="expected codes with 8 elements"):
+        model.decode(codes[:, :5])
+    with pytest.raises(ValueError, match="not among the SDAE's inputs"):
+        SDAE(**FAST, explicit=["no_such_channel"]).fit(X.iloc[:100])
+
+
+def test_the_safety_decoder_reads_explicit_channels_and_decodes_the_others(small):
+    """The learned env's cut-down decoder equals SDAE.decode, with some channels explicit and some not."""
+    from pplc.envs.world import SafetyDecoder
+
+    df, sel = small
+    X = df[sel["channels"]]
+    carried = list(SAFETY.values())[:2]
+    model = SDAE(**dict(FAST, finetune_epochs=3), explicit=carried, seed=3).fit(X.iloc[:2400])
+    wanted = [*carried, TARGET, list(SAFETY.values())[3]]  # two read, two decoded
+    dec = SafetyDecoder(model, wanted)
+    codes = model.encode(X.iloc[:200])
+    ref = model.decode(codes)[:, [sel["channels"].index(c) for c in wanted]]
+    got = dec(torch.from_numpy(codes.astype(np.float32)))
+    np.testing.assert_allclose(got, ref, rtol=1e-6, atol=1e-9)
+    only_read = SafetyDecoder(model, carried)
+    assert only_read.decoded == []
+    np.testing.assert_allclose(only_read(torch.from_numpy(codes.astype(np.float32))), ref[:, :2], rtol=1e-6)
+
+
+def test_stage_carrying_the_focus_channels_writes_the_longer_code(small, tmp_path):
+    """carry_focus: the codes hold the target and the safety channels beside the learned code."""
+    from conftest import toy_reward_spec
+
+    df, sel = small
+    toy_reward_spec(df.iloc[:2400], SAFETY, target=TARGET).save(tmp_path / "spec.json")
+    inputs = write_clean(tmp_path / "clean", df, TARGET, ACTION)
+    (tmp_path / "selected.json").write_text(json.dumps(sel))
+    inputs = {**inputs, "selected": tmp_path / "selected.json", "reward": tmp_path / "spec.json"}
+    lines = []
+    params = parse(Params, {**FAST, "finetune_epochs": 3, "carry_focus": True})
+    run(inputs, tmp_path / "sdae", params, log=lines.append)
+    m = json.loads((tmp_path / "sdae" / "metrics.json").read_text())
+    focus = [*SAFETY.values(), TARGET]
+    assert m["code_dim"] == 5 and m["n_codes"] == 11
+    assert m["explicit"] == {f"code_{5 + j}": c for j, c in enumerate(focus)}
+    codes = pd.read_parquet(tmp_path / "sdae" / "codes.parquet")
+    assert [c for c in codes.columns if c.startswith("code_")] == [f"code_{i}" for i in range(11)]
+    model = SDAE.load(tmp_path / "sdae" / "model.pt")
+    clean = pd.read_parquet(inputs["logs"]).set_index("timestamp")
+    x = clean.loc[codes["timestamp"], TARGET].to_numpy()
+    np.testing.assert_allclose(codes["code_10"] * model.scale_[sel["channels"].index(TARGET)]
+                               + model.mean_[sel["channels"].index(TARGET)], x, rtol=0, atol=1e-5)  # fmt: skip
+    assert all(m["physical"][c]["r2"] > 0.999999 for c in focus)  # read back, not decoded
+    assert any("carried beside the 5 learned codes" in s for s in lines)

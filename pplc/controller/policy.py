@@ -75,10 +75,12 @@ class Controller(GuardedController):
         super().__init__(guard, action_map, **kwargs)
         self.window, self.code_dim = int(policy["window"]), int(policy["code_dim"])
         self.encoder, self.actor = sdae_encoder(sdae), policy_actor(policy["actor"])
-        if self.encoder.n_out != self.code_dim or self.actor.n_in != self.window * self.code_dim:
+        # the channels the SDAE carries beside its learned code (standardised, unchanged)
+        self._explicit = [list(sdae.channels_).index(c) for c in sdae.explicit]
+        n_codes = self.encoder.n_out + len(self._explicit)
+        if n_codes != self.code_dim or self.actor.n_in != self.window * self.code_dim:
             raise ValueError(
-                f"the policy acts on {self.window} x {self.code_dim} codes, the SDAE gives "
-                f"{self.encoder.n_out} "
+                f"the policy acts on {self.window} x {self.code_dim} codes, the SDAE gives {n_codes} "
                 f"and the actor takes {self.actor.n_in} inputs"
             )
         self._mean, self._scale = np.asarray(sdae.mean_, np.float64), np.asarray(sdae.scale_, np.float64)
@@ -205,7 +207,9 @@ class Controller(GuardedController):
 
     def encode(self, values: np.ndarray) -> np.ndarray:
         """The SDAE code (float32) of one repaired row, as ``SDAE.encode`` computes it."""
-        return self.encoder(((values - self._mean) / self._scale).astype(np.float32))
+        x = ((values - self._mean) / self._scale).astype(np.float32)
+        code = self.encoder(x)
+        return np.concatenate([code, x[..., self._explicit]], axis=-1) if self._explicit else code
 
     def observation(self) -> np.ndarray:
         """The policy's input: the code window standardised as in training (``LearnedWorld.observe``)."""

@@ -50,7 +50,9 @@ class SafetyDecoder:
     The decoder's last layer is linear, so the rows of the channels the
     reward needs (the five safety channels and the target) are exactly what
     decoding every channel and picking these would give, at a fraction of
-    the work. ``decoder(codes (N, code_dim) float32 tensor) → (N, len(channels))``
+    the work. A channel the SDAE carries explicitly beside its code is read
+    from its element of the code, not decoded (when all are, no network runs).
+    ``decoder(codes (N, n_codes) float32 tensor) → (N, len(channels))``
     float64, as ``SDAE.decode`` computes it (float32 network, float64 scaling).
     """
 
@@ -58,21 +60,37 @@ class SafetyDecoder:
         missing = [c for c in channels if c not in sdae.channels_]
         if missing:
             raise ValueError(f"the SDAE does not reconstruct {missing}; its channels: {sdae.channels_}")
-        idx = [sdae.channels_.index(c) for c in channels]
         self.channels = list(channels)
+        self.code_dim = int(sdae.code_dim)
+        explicit = list(sdae.explicit)
+        # (output column, code element) of the channels read from the code; the rest are decoded
+        self.read = [(j, self.code_dim + explicit.index(c)) for j, c in enumerate(channels) if c in explicit]
+        self.decoded = [j for j, c in enumerate(channels) if c not in explicit]
+        idx = [sdae.channels_.index(c) for c in channels]
+        rows = [idx[j] for j in self.decoded]
         with torch.no_grad():
             layers = list(sdae.model_.decoder)
             self.hidden = [(lin.bias.clone(), lin.weight.t().contiguous()) for lin in layers[:-1]]
-            self.out_bias = layers[-1].bias[idx].clone()
-            self.out_weight = layers[-1].weight[idx].t().contiguous()
+            self.out_bias = layers[-1].bias[rows].clone()
+            self.out_weight = layers[-1].weight[rows].t().contiguous()
         self.scale = np.asarray(sdae.scale_, dtype=np.float64)[idx]
         self.mean = np.asarray(sdae.mean_, dtype=np.float64)[idx]
 
     def __call__(self, codes: torch.Tensor) -> np.ndarray:
-        h = codes
+        if not self.read:  # the source's code: everything decoded (the agents' hot path)
+            return self._decode(codes) * self.scale + self.mean
+        z = np.empty((codes.shape[0], len(self.channels)))
+        if self.decoded:
+            z[:, self.decoded] = self._decode(codes)
+        for j, k in self.read:
+            z[:, j] = codes[:, k].double().numpy()
+        return z * self.scale + self.mean
+
+    def _decode(self, codes: torch.Tensor) -> np.ndarray:
+        h = codes[:, : self.code_dim] if self.read else codes
         for bias, weight in self.hidden:  # tanh hidden layers, the linear output layer last
             h = torch.addmm(bias, h, weight).tanh_()
-        return torch.addmm(self.out_bias, h, self.out_weight).double().numpy() * self.scale + self.mean
+        return torch.addmm(self.out_bias, h, self.out_weight).double().numpy()
 
 
 class LearnedWorld:

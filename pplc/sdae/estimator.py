@@ -29,6 +29,15 @@ encoding, decoding, loss):
   weigh more) and row weights ``s`` (``fit(..., sample_weight=...)``: rows near
   the safety limits weigh more). All ones is the source's plain loss.
 
+*Explicit channels* (``explicit``, beyond the source; none by default): named
+input channels carried beside the code unchanged, in standardised units. The
+code the dynamics model and the agents see is then ``code_dim + len(explicit)``
+long, ``[learned code, x_explicit]``; ``decode`` reads those channels from the
+extra elements instead of the decoder, and eq. 8 leaves them out (they need
+no reconstruction), so the learned code spends itself on the other channels.
+With the target and the reward's safety channels explicit, the reward sees the
+safety limits with no decoder smoothing their peaks away.
+
 Training, with ``x`` the channels standardised by the training rows' mean and
 standard deviation, and ``h₀ = x``:
 
@@ -139,6 +148,8 @@ class SDAE:
     batch_size, lr, weight_decay : Adam's mini-batch size, step size, L2 penalty.
     channel_weights : one weight per input channel in eq. 8 (``None``: all 1,
         the source's plain loss); normalised to mean 1.
+    explicit : names of input channels carried beside the code (see above;
+        empty: the source's code); fitting needs a DataFrame that names them.
     seed : seeds initialisation, shuffling and corruption.
     threads : torch threads while fitting.
     """
@@ -155,6 +166,7 @@ class SDAE:
         lr: float = 3e-3,
         weight_decay: float = 1e-6,
         channel_weights: Sequence[float] | None = None,
+        explicit: Sequence[str] = (),
         seed: int = 0,
         threads: int = 1,
     ):
@@ -168,6 +180,7 @@ class SDAE:
         self.lr = float(lr)
         self.weight_decay = float(weight_decay)
         self.channel_weights = None if channel_weights is None else [float(w) for w in channel_weights]
+        self.explicit = tuple(str(c) for c in explicit)
         self.seed = int(seed)
         self.threads = int(threads)
 
@@ -184,6 +197,7 @@ class SDAE:
             "lr": self.lr,
             "weight_decay": self.weight_decay,
             "channel_weights": self.channel_weights,
+            "explicit": list(self.explicit),
             "seed": self.seed,
             "threads": self.threads,
         }
@@ -218,6 +232,17 @@ class SDAE:
 
     def _standardise(self, X: np.ndarray) -> torch.Tensor:
         return torch.from_numpy(((X - self.mean_) / self.scale_).astype(np.float32))
+
+    @property
+    def n_codes(self) -> int:
+        """Length of the code ``encode`` returns: the learned code and the explicit channels."""
+        return self.code_dim + len(self.explicit)
+
+    def _explicit_index(self) -> list[int]:
+        missing = [c for c in self.explicit if c not in self.channels_]
+        if missing:
+            raise ValueError(f"explicit channels {missing} are not among the SDAE's inputs")
+        return [self.channels_.index(c) for c in self.explicit]
 
     def _check_fitted(self):
         if not hasattr(self, "model_"):
@@ -292,6 +317,13 @@ class SDAE:
             if cw.shape != (X.shape[1],) or not np.isfinite(cw).all() or (cw < 0).any() or cw.sum() <= 0:
                 raise ValueError(f"channel_weights must be {X.shape[1]} finite weights >= 0, not all 0")
             col_w = torch.from_numpy((cw / cw.mean()).astype(np.float32))
+        self.explicit_index_ = self._explicit_index()
+        if self.explicit_index_:  # carried unchanged: nothing to reconstruct, eq. 8 leaves them out
+            cw = np.ones(X.shape[1]) if col_w is None else col_w.numpy().astype(float)
+            cw[self.explicit_index_] = 0.0
+            if cw.sum() <= 0:
+                raise ValueError("every channel is explicit: the SDAE has nothing left to encode")
+            col_w = torch.from_numpy((cw / cw.mean()).astype(np.float32))
         self.n_features_in_ = X.shape[1]
         self.mean_ = X.mean(axis=0)
         std = X.std(axis=0)
@@ -364,22 +396,27 @@ class SDAE:
 
     # ---- inference -------------------------------------------------------------
     def encode(self, X) -> np.ndarray:
-        """Codes (n × code_dim) of physical-unit rows (array or DataFrame)."""
+        """Codes (n × n_codes: the learned code, then the explicit channels) of physical-unit rows."""
         self._check_fitted()
         x = self._standardise(self._as_array(X))
         with torch.inference_mode():
-            return self.model_.encode(x).double().numpy()
+            codes = self.model_.encode(x)
+            if self.explicit_index_:
+                codes = torch.cat([codes, x[:, self.explicit_index_]], dim=1)
+            return codes.double().numpy()
 
     def decode(self, codes) -> np.ndarray:
-        """Physical-unit channels (m × k) from codes (m × code_dim, or one code)."""
+        """Physical-unit channels (m × k) from codes (m × n_codes, or one code)."""
         self._check_fitted()
         c = np.asarray(codes, dtype=np.float32)
         single = c.ndim == 1
         c = np.atleast_2d(c)
-        if c.shape[1] != self.code_dim:
-            raise ValueError(f"expected codes with {self.code_dim} elements, got shape {c.shape}")
+        if c.shape[1] != self.n_codes:
+            raise ValueError(f"expected codes with {self.n_codes} elements, got shape {c.shape}")
         with torch.inference_mode():
-            z = self.model_.decode(torch.from_numpy(c)).double().numpy()
+            z = self.model_.decode(torch.from_numpy(c[:, : self.code_dim])).double().numpy()
+        if self.explicit_index_:  # the explicit channels are read, not decoded
+            z[:, self.explicit_index_] = c[:, self.code_dim :].astype(np.float64)
         out = z * self.scale_ + self.mean_
         return out[0] if single else out
 
@@ -423,6 +460,7 @@ class SDAE:
         self.n_features_in_ = len(self.channels_)
         self.mean_ = d["mean"].numpy().astype(float)
         self.scale_ = d["std"].numpy().astype(float)
+        self.explicit_index_ = self._explicit_index()
         model = _Stack(self.n_features_in_, self.hidden, self.code_dim)
         model.load_state_dict(d["state_dict"])
         self.model_ = model.eval()

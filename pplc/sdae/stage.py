@@ -95,6 +95,12 @@ class Params:
         exclusive_minimum=0,
         maximum=1,
     )
+    carry_focus: bool = param(
+        False,
+        "Carry the target and the reward's five safety channels beside the code as explicit state "
+        "(standardised, unchanged): the dynamics model predicts them and the reward reads them with no "
+        "decoding; the code then has code_dim + 6 elements (false: the source's code).",
+    )
     threads: int = param(2, "Torch threads (the rule's threads).", minimum=1, job=False)
 
 
@@ -208,20 +214,26 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
             f"(weight {1 + params.tail_weight:g})")  # fmt: skip
 
     hp = {k: v for k, v in as_dict(params).items() if k in SDAE_PARAMS}
-    model = SDAE(**hp, channel_weights=channel_weights, seed=seed, threads=threads)
+    explicit = focus if params.carry_focus else []
+    if explicit:
+        log(f"sdae: {', '.join(explicit)} carried beside the {params.code_dim} learned codes")
+    model = SDAE(**hp, channel_weights=channel_weights, explicit=explicit, seed=seed, threads=threads)
     model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log, sample_weight=sample_weight)
     log(f"sdae: fitted in {model.fit_seconds_:.1f} s")
 
-    # reconstruction: SDAE and its linear floor, PCA to code_dim components
+    # reconstruction: SDAE and its linear floor, PCA to code_dim components (of the channels the
+    # SDAE encodes: the explicit ones pass to both unchanged, so both get the same budget)
     from sklearn.decomposition import PCA
 
     codes = model.encode(X)
     rec = model.decode(codes)
     mean, scale = model.mean_, model.scale_
     Z = (X - mean) / scale
-    pca = PCA(n_components=min(model.code_dim, len(channels)), svd_solver="full", random_state=seed)
-    pca.fit(Z[:n_train])
-    rec_pca = pca.inverse_transform(pca.transform(Z)) * scale + mean
+    enc = [i for i, c in enumerate(channels) if c not in explicit]
+    pca = PCA(n_components=min(model.code_dim, len(enc)), svd_solver="full", random_state=seed)
+    pca.fit(Z[:n_train, enc])
+    rec_pca = X.copy()
+    rec_pca[:, enc] = pca.inverse_transform(pca.transform(Z[:, enc])) * scale[enc] + mean[enc]
 
     def block(sl, r):
         m = regression_metrics(Z[sl], (r[sl] - mean) / scale)  # standardised: channels weigh equally
@@ -251,6 +263,8 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         "n_test": n - n_train,
         "n_channels": len(channels),
         "code_dim": model.code_dim,
+        "n_codes": model.n_codes,
+        "explicit": {f"code_{model.code_dim + j}": c for j, c in enumerate(explicit)},
         "n_dropped_nan": n_dropped,
         "fit_seconds": model.fit_seconds_,
         "params": model.get_params(),
@@ -266,13 +280,15 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
                 "judged by the reward's thresholds; recall = seconds violated in both / in the logs, "
                 f"precision = / after decoding; concerns with fewer than {MIN_SUPPORT} logged seconds are "
                 "not scored"
-            )
+                + ("; the safety channels are carried explicitly, so decoding gives them back exactly"
+                   if explicit else "")
+            )  # fmt: skip
         metrics_json["limits"] = limits
 
     # files
     model_path = model.save(outdir / "model.pt")
     codes_df = logs[list(FACT_COLUMNS)].copy()  # the data facts travel with the codes
-    for i in range(model.code_dim):
+    for i in range(model.n_codes):  # the learned code, then the explicit channels (standardised)
         codes_df[f"code_{i}"] = codes[:, i]
     codes_df[action] = logs[action].to_numpy(dtype=float)
     codes_path, metrics_path = outdir / "codes.parquet", outdir / "metrics.json"
@@ -309,7 +325,9 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
             "sdae": [sd_test["physical"][c]["r2"] for c in shown],
             "pca": [pca_test["physical"][c]["r2"] for c in shown],
         },
-        f"SDAE ({len(channels)} channels → {model.code_dim} codes) on held-out data from {start}; "
+        f"SDAE ({len(channels)} channels → {model.code_dim} codes"
+        + (f" + {len(explicit)} carried" if explicit else "")
+        + f") on held-out data from {start}; "
         f"mean R² SDAE {sd_test['r2']:.3f}, PCA-{model.code_dim} {pca_test['r2']:.3f}",
         model.code_dim,
     )
@@ -329,6 +347,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         n_test=float(n - n_train),
         n_channels=float(len(channels)),
         code_dim=float(model.code_dim),
+        n_codes=float(model.n_codes),
         n_dropped_nan=float(n_dropped),
         fit_seconds=float(model.fit_seconds_),
     )

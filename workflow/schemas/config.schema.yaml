@@ -288,6 +288,12 @@ properties:
         default: 0.8
         description: A row is near a limit when some safety channel is beyond this share of the way from
           its training mean to its threshold.
+      carry_focus:
+        type: boolean
+        default: false
+        description: 'Carry the target and the reward''s five safety channels beside the code as explicit
+          state (standardised, unchanged): the dynamics model predicts them and the reward reads them
+          with no decoding; the code then has code_dim + 6 elements (false: the source''s code).'
       threads:
         type: integer
         minimum: 1
