@@ -77,10 +77,11 @@ offline:
 pi: {}
 
 # Evaluation (source §5.3, and on the plant beyond it; docs/evaluation.md): the operator,
-# the PI loop, DDPG and TD3 from the same held-out starts, 500 s on the learned model,
-# 500 s and 1 h on the plant, and the step responses that tell how far the model holds.
+# the PI loop, DDPG, TD3 and the offline baselines from the same held-out starts, 500 s on the
+# learned model, 500 s and 1 h on the plant, and the step responses that tell how far the model
+# holds. One job per controller, each on `threads` cores (on 2 cores they run beside TD3).
 evaluate:
   starts: 20
-  threads: 2
+  threads: 1
   horizon_s: 500
   long_horizon_s: 3600

@@ -393,10 +393,9 @@ def test_explicit_channels_are_carried_beside_the_code_and_read_back_exactly(sma
     codes = model.encode(X)
     idx = [sel["channels"].index(c) for c in carried]
     z = ((X.to_numpy() - model.mean_) / model.scale_)[:, idx]
-    np.testing.assert_array_equal(codes[:, 5:], z.astype(np.float32).astype(np.float64))
+    np.testing.assert_array_equal(codes[:, 5:], z)
     rec = model.decode(codes)
-    back = (rec[:, idx] - model.mean_[idx]) / model.scale_[idx]
-    np.testing.assert_allclose(back, z, rtol=0, atol=1e-6)  # exact to float32
+    np.testing.assert_allclose(rec[:, idx], X.to_numpy()[:, idx], rtol=1e-12, atol=1e-12)  # float64
     # the other channels come from the decoder of the learned code alone
     other = codes.copy()
     other[:, 5:] = 0.0
@@ -450,7 +449,7 @@ def test_stage_carrying_the_focus_channels_writes_the_longer_code(small, tmp_pat
     model = SDAE.load(tmp_path / "sdae" / "model.pt")
     clean = pd.read_parquet(inputs["logs"]).set_index("timestamp")
     x = clean.loc[codes["timestamp"], TARGET].to_numpy()
-    np.testing.assert_allclose(codes["code_10"] * model.scale_[sel["channels"].index(TARGET)]
-                               + model.mean_[sel["channels"].index(TARGET)], x, rtol=0, atol=1e-5)  # fmt: skip
+    i = sel["channels"].index(TARGET)
+    np.testing.assert_allclose(codes["code_10"] * model.scale_[i] + model.mean_[i], x, rtol=1e-12, atol=1e-12)
     assert all(m["physical"][c]["r2"] > 0.999999 for c in focus)  # read back, not decoded
     assert any("carried beside the 5 learned codes" in s for s in lines)

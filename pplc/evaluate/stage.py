@@ -74,8 +74,9 @@ class Params:
     )
     plant: PlantParams = section(PlantParams, "The embedded dredger (the plant: section).", config="plant")
     threads: int = param(
-        2,
-        "Processes of the plant rollouts (the rule's threads; one controller per task).",
+        1,
+        "Processes of each evaluate-rollouts job's plant rollouts (the rule's threads; one (policy, start) "
+        "per task). 1 on 2 cores, where the jobs run beside TD3's training; more on a cluster.",
         minimum=1,
         job=False,
     )

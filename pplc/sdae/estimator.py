@@ -398,25 +398,27 @@ class SDAE:
     def encode(self, X) -> np.ndarray:
         """Codes (n × n_codes: the learned code, then the explicit channels) of physical-unit rows."""
         self._check_fitted()
-        x = self._standardise(self._as_array(X))
+        X = self._as_array(X)
         with torch.inference_mode():
-            codes = self.model_.encode(x)
-            if self.explicit_index_:
-                codes = torch.cat([codes, x[:, self.explicit_index_]], dim=1)
-            return codes.double().numpy()
+            codes = self.model_.encode(self._standardise(X)).double().numpy()
+        if not self.explicit_index_:
+            return codes
+        i = self.explicit_index_  # standardised in float64: decode gives them back to the last digit
+        return np.concatenate([codes, (X[:, i] - self.mean_[i]) / self.scale_[i]], axis=1)
 
     def decode(self, codes) -> np.ndarray:
         """Physical-unit channels (m × k) from codes (m × n_codes, or one code)."""
         self._check_fitted()
-        c = np.asarray(codes, dtype=np.float32)
-        single = c.ndim == 1
-        c = np.atleast_2d(c)
-        if c.shape[1] != self.n_codes:
-            raise ValueError(f"expected codes with {self.n_codes} elements, got shape {c.shape}")
+        c64 = np.asarray(codes, dtype=np.float64)
+        single = c64.ndim == 1
+        c64 = np.atleast_2d(c64)
+        if c64.shape[1] != self.n_codes:
+            raise ValueError(f"expected codes with {self.n_codes} elements, got shape {c64.shape}")
+        c = np.ascontiguousarray(c64[:, : self.code_dim], dtype=np.float32)
         with torch.inference_mode():
-            z = self.model_.decode(torch.from_numpy(c[:, : self.code_dim])).double().numpy()
+            z = self.model_.decode(torch.from_numpy(c)).double().numpy()
         if self.explicit_index_:  # the explicit channels are read, not decoded
-            z[:, self.explicit_index_] = c[:, self.code_dim :].astype(np.float64)
+            z[:, self.explicit_index_] = c64[:, self.code_dim :]
         out = z * self.scale_ + self.mean_
         return out[0] if single else out
 

@@ -67,11 +67,6 @@ rule pi:
         "{params.py} -m pplc pi {params.cli} 2> {log}"
 
 
-def rollouts_threads(wildcards):
-    """The last agent's job takes ``evaluate.threads`` cores; the others one."""
-    return config["evaluate"]["threads"] if wildcards.controller == LAST_AGENT else 1
-
-
 rule evaluate_rollouts:
     input:
         unpack(rollouts_inputs),
@@ -83,10 +78,10 @@ rule evaluate_rollouts:
         out("benchmarks/evaluate_rollouts_{controller}.tsv")
     wildcard_constraints:
         controller="|".join(EVAL_CONTROLLERS),
-    # The last agent's job is on the critical path: it takes the cores and goes first; the others
-    # run on the core the shorter training jobs leave free.
+    # The last agent's job is on the critical path: it goes first. The others run on the core the
+    # shorter training jobs leave free, so every job takes evaluate.threads (1) cores.
     priority: lambda wildcards: PRIORITY["evaluate"] if wildcards.controller == LAST_AGENT else 0
-    threads: rollouts_threads
+    threads: config["evaluate"]["threads"]
     resources:
         mem_mb=2000,
         runtime=30,

@@ -892,5 +892,7 @@ properties:
       threads:
         type: integer
         minimum: 1
-        default: 2
-        description: Processes of the plant rollouts (the rule's threads; one controller per task).
+        default: 1
+        description: Processes of each evaluate-rollouts job's plant rollouts (the rule's threads; one
+          (policy, start) per task). 1 on 2 cores, where the jobs run beside TD3's training; more on a
+          cluster.
