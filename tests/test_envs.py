@@ -425,3 +425,52 @@ def test_td3_trains_against_the_learned_env(world):
         assert agent.num_timesteps == 300
     finally:
         torch.set_num_threads(old)
+
+
+@pytest.fixture(scope="module")
+def carry_root(tmp_path_factory):
+    """As ``root``, with the SDAE carrying the target and the safety channels beside its code."""
+    d = tmp_path_factory.mktemp("carry")
+    write_clean(d / "clean", dredging_logs(), TARGET, ACTION, SAFETY)
+    logs = pd.read_parquet(d / "clean" / "logs.parquet")
+    table = read_channel_table(d / "clean" / "channels.csv")
+    channels = [c for c in logs.columns if c not in ("timestamp", "segment", "split", "run", ACTION)]
+    train = logs[logs["split"] == "train"]
+    explicit = [*SAFETY.values(), TARGET]
+    sdae = SDAE(hidden=(16, 8), code_dim=3, pretrain_epochs=1, finetune_epochs=3, batch_size=64, seed=0,
+                explicit=explicit)  # fmt: skip
+    sdae.fit(train[channels])
+    sdae.save(d / "sdae" / "model.pt")
+    codes = logs[["timestamp", "segment", "split", "run"]].copy()
+    codes[[f"code_{i}" for i in range(sdae.n_codes)]] = sdae.encode(logs[channels])
+    codes[ACTION] = logs[ACTION]
+    codes.to_parquet(d / "sdae" / "codes.parquet", index=False)
+    build_spec(train, table, None, RewardParams(), log=lambda _: None).save(d / "reward" / "spec.json")
+    hp = {"epochs": 1, "ensemble": 2, "channels": [8, 8], "hidden": 16, "batch_size": 64}
+    model, _ = fit_dynamics(codes, "improved", hp, seed=0)
+    model.save(d / "dynamics" / "improved" / "model.pt")
+    return d
+
+
+def test_explicit_channels_are_read_from_the_state_and_kept_within_their_training_range(carry_root, root):
+    """carry_focus: the reward's channels are the state's explicit elements, bounded by the training logs."""
+    world = LearnedWorld.from_results(carry_root)
+    assert world.code_dim == 3 + 6 and world.explicit == [*SAFETY.values(), TARGET]
+    logs = pd.read_parquet(carry_root / "clean" / "logs.parquet")
+    train = logs[logs["split"] == "train"][[*world.spec.channels, TARGET]].to_numpy()
+    envs = LearnedDredgerVectorEnv(4, world=world, horizon=300, transition_noise=40.0)
+    envs.reset(seed=[0, 1, 2, 3])
+    sdae = SDAE.load(carry_root / "sdae" / "model.pt")
+    idx = [sdae.channels_.index(c) for c in world.explicit]
+    for _ in range(200):
+        _, reward, _, _, info = envs.step(np.ones((4, 1), dtype=np.float32))
+        assert np.isfinite(reward).all()
+        state = envs._episodes.history[:, -1].numpy()
+        assert (state >= world.state_low.numpy()).all() and (state <= world.state_high.numpy()).all()
+        seen = np.column_stack([info["safety_channels"], info["concentration"]])
+        np.testing.assert_allclose(seen, state[:, 3:] * sdae.scale_[idx] + sdae.mean_[idx], rtol=1e-6)
+        assert (seen >= train.min(0) - 1e-4 * np.abs(train.min(0))).all()
+        assert (seen <= train.max(0) + 1e-4 * np.abs(train.max(0))).all()
+    assert (
+        torch.isfinite(world.state_low).all() and torch.isinf(LearnedWorld.from_results(root).state_low).all()
+    )

@@ -118,6 +118,18 @@ class LearnedWorld:
             raise ValueError(f"no training window of {model.window} rows in one run ends while dredging")
         # the reward's five channels, then the target: one decode per step gives both
         self.decoder = SafetyDecoder(sdae, [*spec.channels, self.target])
+        # Channels carried explicitly beside the code (``sdae.carry_focus``) have no decoder to bound
+        # them (its tanh layers keep decoded channels in range), and the CNN's extrapolation from a
+        # state beyond its training range feeds on itself: with explicit channels the env keeps
+        # every element of the state within its training range (a world cannot show what its logs
+        # never did). Without them nothing is bounded, as in the source.
+        self.explicit = list(sdae.explicit)
+        low = np.full(model.code_dim, -np.inf, dtype=np.float32)
+        high = np.full(model.code_dim, np.inf, dtype=np.float32)
+        if self.explicit:
+            train = self.codes[self.frame["split"].to_numpy() == "train"]
+            low, high = train.min(0), train.max(0)
+        self.state_low, self.state_high = torch.from_numpy(low), torch.from_numpy(high)
         self.code_mean = torch.as_tensor(model.stats["code_mean"], dtype=torch.float32)
         self.code_std = torch.as_tensor(model.stats["code_std"], dtype=torch.float32)
         self.residual_std = np.asarray(model.residual_std, dtype=np.float64)
