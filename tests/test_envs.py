@@ -46,7 +46,6 @@ SAFETY = {
     "vacuum": "suction_vacuum_kpa",
     "velocity": "flow_velocity_m_s",
 }
-CODES = [f"code_{i}" for i in range(7)]
 
 
 def _lag(x, tau):
@@ -81,28 +80,31 @@ def dredging_logs(n: int = 2400, seed: int = 0) -> pd.DataFrame:
     return df
 
 
-@pytest.fixture(scope="module")
-def root(tmp_path_factory):
+def build_root(d, sdae_kw: dict, ensemble: int):
     """A results root as the workflow writes it: clean/channels.csv, sdae/{model.pt,codes.parquet},
-    reward/spec.json, dynamics/improved/model.pt (K = 3, small widths, one epoch)."""
-    d = tmp_path_factory.mktemp("results")
+    reward/spec.json, dynamics/improved/model.pt (K = ``ensemble``, small widths, one epoch)."""
     write_clean(d / "clean", dredging_logs(), TARGET, ACTION, SAFETY)
     logs = pd.read_parquet(d / "clean" / "logs.parquet")
     table = read_channel_table(d / "clean" / "channels.csv")
     channels = [c for c in logs.columns if c not in ("timestamp", "segment", "split", "run", ACTION)]
     train = logs[logs["split"] == "train"]
-    sdae = SDAE(hidden=(16, 8), code_dim=7, pretrain_epochs=1, finetune_epochs=6, batch_size=64, seed=0)
+    sdae = SDAE(hidden=(16, 8), pretrain_epochs=1, batch_size=64, seed=0, **sdae_kw)
     sdae.fit(train[channels])
     sdae.save(d / "sdae" / "model.pt")
     codes = logs[["timestamp", "segment", "split", "run"]].copy()
-    codes[CODES] = sdae.encode(logs[channels])
+    codes[[f"code_{i}" for i in range(sdae.n_codes)]] = sdae.encode(logs[channels])
     codes[ACTION] = logs[ACTION]
     codes.to_parquet(d / "sdae" / "codes.parquet", index=False)
     build_spec(train, table, None, RewardParams(), log=lambda _: None).save(d / "reward" / "spec.json")
-    hp = {"epochs": 1, "ensemble": 3, "channels": [8, 8], "hidden": 16, "batch_size": 64}
+    hp = {"epochs": 1, "ensemble": ensemble, "channels": [8, 8], "hidden": 16, "batch_size": 64}
     model, _ = fit_dynamics(codes, "improved", hp, seed=0)
     model.save(d / "dynamics" / "improved" / "model.pt")
     return d
+
+
+@pytest.fixture(scope="module")
+def root(tmp_path_factory):
+    return build_root(tmp_path_factory.mktemp("results"), {"code_dim": 7, "finetune_epochs": 6}, ensemble=3)
 
 
 @pytest.fixture(scope="module")
@@ -430,26 +432,8 @@ def test_td3_trains_against_the_learned_env(world):
 @pytest.fixture(scope="module")
 def carry_root(tmp_path_factory):
     """As ``root``, with the SDAE carrying the target and the safety channels beside its code."""
-    d = tmp_path_factory.mktemp("carry")
-    write_clean(d / "clean", dredging_logs(), TARGET, ACTION, SAFETY)
-    logs = pd.read_parquet(d / "clean" / "logs.parquet")
-    table = read_channel_table(d / "clean" / "channels.csv")
-    channels = [c for c in logs.columns if c not in ("timestamp", "segment", "split", "run", ACTION)]
-    train = logs[logs["split"] == "train"]
-    explicit = [*SAFETY.values(), TARGET]
-    sdae = SDAE(hidden=(16, 8), code_dim=3, pretrain_epochs=1, finetune_epochs=3, batch_size=64, seed=0,
-                explicit=explicit)  # fmt: skip
-    sdae.fit(train[channels])
-    sdae.save(d / "sdae" / "model.pt")
-    codes = logs[["timestamp", "segment", "split", "run"]].copy()
-    codes[[f"code_{i}" for i in range(sdae.n_codes)]] = sdae.encode(logs[channels])
-    codes[ACTION] = logs[ACTION]
-    codes.to_parquet(d / "sdae" / "codes.parquet", index=False)
-    build_spec(train, table, None, RewardParams(), log=lambda _: None).save(d / "reward" / "spec.json")
-    hp = {"epochs": 1, "ensemble": 2, "channels": [8, 8], "hidden": 16, "batch_size": 64}
-    model, _ = fit_dynamics(codes, "improved", hp, seed=0)
-    model.save(d / "dynamics" / "improved" / "model.pt")
-    return d
+    kw = {"code_dim": 3, "finetune_epochs": 3, "explicit": [*SAFETY.values(), TARGET]}
+    return build_root(tmp_path_factory.mktemp("carry"), kw, ensemble=2)
 
 
 def test_explicit_channels_are_read_from_the_state_and_kept_within_their_training_range(carry_root, root):
