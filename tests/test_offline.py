@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 import torch
 from conftest import write_clean
-from test_envs import ACTION, CODES, SAFETY, TARGET, dredging_logs
+from test_envs import ACTION, SAFETY, TARGET, dredging_logs
 
 from pplc.agents.networks import policy_network
 from pplc.channels import read_channel_table
@@ -57,7 +57,7 @@ def root(tmp_path_factory):
     sdae = SDAE(hidden=(16, 8), code_dim=7, pretrain_epochs=0, finetune_epochs=2, batch_size=64, seed=0)
     sdae.fit(train_rows[channels]).save(d / "sdae/model.pt")
     codes = logs[["timestamp", "segment", "split", "run"]].copy()
-    codes[CODES] = sdae.encode(logs[channels])
+    codes[[f"code_{i}" for i in range(sdae.n_codes)]] = sdae.encode(logs[channels])
     codes[ACTION] = logs[ACTION]
     codes.to_parquet(d / "sdae/codes.parquet", index=False)
     table = read_channel_table(d / "clean/channels.csv")
