@@ -330,7 +330,14 @@ def test_weights_only_round_trip(trained, system, tmp_path):
 def test_same_seed_same_model():
     f = code_system(1200, seed=3)
     params = {**FAST, "epochs": 1, "ensemble": 1, "channels": [8, 8], "hidden": 16}
-    before = torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()
+    def settings():
+        return (
+            torch.are_deterministic_algorithms_enabled(),
+            torch.get_num_threads(),
+            torch.utils.deterministic.fill_uninitialized_memory,
+        )
+
+    before = settings()
     a, _ = fit_dynamics(f, "improved", params, seed=5)
     b, _ = fit_dynamics(f, "improved", params, seed=5)
     c, _ = fit_dynamics(f, "improved", params, seed=6)
@@ -338,7 +345,7 @@ def test_same_seed_same_model():
     h, u = data.histories(data.test), data.actions[data.test]
     assert np.array_equal(a.predict(h, u)[0], b.predict(h, u)[0])
     assert not np.allclose(a.predict(h, u)[0], c.predict(h, u)[0])
-    assert (torch.are_deterministic_algorithms_enabled(), torch.get_num_threads()) == before  # restored
+    assert settings() == before  # restored
 
 
 def test_checkpoint_resumes_bit_identically(tmp_path):

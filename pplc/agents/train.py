@@ -114,6 +114,12 @@ def _info_values(info: dict, done: np.ndarray, key: str):
     (the top-level info of that sub-env is its reset's).
     """
     final = info.get("final_info") if done.any() else None
+    if final is None and key in info:  # the usual step: no episode ended, the top-level values hold
+        v = np.asarray(info[key])
+        if v.dtype != object:
+            mask = np.asarray(info.get(f"_{key}", True), bool)
+            if mask.all():
+                return v.astype(np.float64), np.ones(len(v), bool)
     vals = present = None
     for src, rows in ((info, ~done if final is not None else None), (final, done)):
         if src is None or key not in src:

@@ -40,9 +40,13 @@ class _Conv:
     im2col: the zero-padded input's k × k neighbourhoods become rows of
     ``k·k·C_in`` entries (tap-major, channel-minor, the order of the stacked
     weights), so each member's convolution is one ``(B·H'·W', k·k·C_in) @
-    (k·k·C_in, C_out)`` product and all K are one ``baddbmm``. The first layer's
-    input (the window itself) is shared by the members: it enters with a member
-    axis of 1 and is expanded, not copied.
+    (k·k·C_in, C_out)`` product and all K are one ``baddbmm``. The rows are
+    gathered with one ``index_select`` of the input's ``C_in``-wide pixels (a
+    zero pixel appended stands for the padding), from an index built once per
+    batch size: a strided copy of the unfolded input, as ``F.pad`` and
+    ``unfold`` give it, is several times slower at these sizes. The first
+    layer's input (the window itself) is shared by the members: it enters with
+    a member axis of 1 and is expanded, not copied.
     """
 
     def __init__(self, blocks: Sequence[ConvBlock], h: int, w: int):
@@ -56,16 +60,35 @@ class _Conv:
         rows = [b.conv.weight.permute(2, 3, 1, 0).reshape(-1, self.c_out) for b in blocks]
         self.weight = torch.stack(rows).contiguous()
         self.bias = torch.stack([b.conv.bias for b in blocks]).unsqueeze(1)
+        self.h_in, self.w_in = h, w
+        self._gather: dict[int, torch.Tensor] = {}  # batch size -> im2col index (see _index)
         self.residual = blocks[0].residual
         self.bypass = None  # identity, or the 1 × 1 projection as (K, C_in, C_out)
         if self.residual and blocks[0].bypass is not None:
             self.bypass = torch.stack([b.bypass.weight.reshape(self.c_out, self.c_in).t() for b in blocks])
 
+    def _index(self, n: int) -> torch.Tensor:
+        """Pixel of each im2col entry, (n·H'·W'·k·k,): into the n·H·W input pixels, n·H·W = the zero pad."""
+        idx = self._gather.get(n)
+        if idx is None:
+            k, p, h, w = self.k, self.pad, self.h_in, self.w_in
+            r = torch.arange(self.h).view(-1, 1, 1, 1) + torch.arange(k).view(1, 1, -1, 1) - p  # (H', 1, k, 1)
+            c = torch.arange(self.w).view(1, -1, 1, 1) + torch.arange(k).view(1, 1, 1, -1) - p  # (1, W', 1, k)
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)  # (H', W', k, k)
+            pixel = torch.where(inside, r * w + c, -1)
+            per_sample = torch.arange(n).view(-1, 1, 1, 1, 1) * (h * w) + pixel  # (n, H', W', k, k)
+            idx = torch.where(pixel >= 0, per_sample, n * h * w).reshape(-1)
+            if len(self._gather) >= 4:  # a few batch sizes at a time (the env's, the scoring chunks')
+                self._gather.pop(next(iter(self._gather)))
+            self._gather[n] = idx
+        return idx
+
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
         g, n = x.shape[:2]
-        K, k, p = self.weight.shape[0], self.k, self.pad
-        col = F.pad(x, (0, 0, p, p, p, p)).unfold(2, k, 1).unfold(3, k, 1)  # (g, n, H', W', C, k, k)
-        col = col.permute(0, 1, 2, 3, 5, 6, 4).reshape(g, n * self.h * self.w, k * k * self.c_in)
+        K, k = self.weight.shape[0], self.k
+        pixels = x.reshape(g, n * self.h_in * self.w_in, self.c_in)
+        pixels = torch.cat((pixels, pixels.new_zeros(g, 1, self.c_in)), 1)  # the zero pad, last
+        col = pixels.index_select(1, self._index(n)).view(g, n * self.h * self.w, k * k * self.c_in)
         y = torch.baddbmm(self.bias, col.expand(K, -1, -1), self.weight).tanh_()
         y = y.view(K, n, self.h, self.w, self.c_out)
         if not self.residual:

@@ -117,6 +117,9 @@ class RewardSpec:
         object.__setattr__(self, "_high", high)
         span = self.maximum - self.minimum
         object.__setattr__(self, "_span", np.where(span > 0, span, 1.0))
+        # the normalised goal and thresholds, once: the learned env evaluates eq. 15-19 every step
+        object.__setattr__(self, "_goal_normalized", self.normalize(self.goal))
+        object.__setattr__(self, "_threshold_normalized", self.normalize(self.threshold))
 
     def __eq__(self, other) -> bool:
         if not isinstance(other, RewardSpec):
@@ -143,11 +146,11 @@ class RewardSpec:
 
     @property
     def goal_normalized(self) -> np.ndarray:
-        return self.normalize(self.goal)
+        return self._goal_normalized.copy()
 
     @property
     def threshold_normalized(self) -> np.ndarray:
-        return self.normalize(self.threshold)
+        return self._threshold_normalized.copy()
 
     # -- directional checks ----------------------------------------------------
     def violations(self, h) -> np.ndarray:
@@ -231,13 +234,15 @@ def reward_components(h_prev, h_next, spec: RewardSpec) -> dict[str, np.ndarray]
     ``safety_distance`` (eq. 19, violated concerns only, of ``h_next``) and
     ``violations`` (``(..., 5)`` bool, of ``h_next``).
     """
+    h_next = np.asarray(h_next, dtype=float)
     z_prev, z_next = spec.normalize(h_prev), spec.normalize(h_next)  # eq. 14
-    goal = spec.goal_normalized
-    d_prev = np.linalg.norm(z_prev - goal, axis=-1)  # eq. 16
-    d_next = np.linalg.norm(z_next - goal, axis=-1)
+    goal = spec._goal_normalized
+    # eq. 16 (Euclidean norms written out: np.linalg.norm's own arithmetic, without its overhead)
+    d_prev = np.sqrt(np.add.reduce(np.square(z_prev - goal), axis=-1))
+    d_next = np.sqrt(np.add.reduce(np.square(z_next - goal), axis=-1))
     tendency = -np.maximum(d_next - d_prev, 0.0)  # eq. 17: 0 when closer (or equal), else −increase
-    violated = spec.violations(h_next)
-    gap = np.where(violated, z_next - spec.threshold_normalized, 0.0)
+    violated = np.where(spec._high, h_next > spec.threshold, h_next < spec.threshold)  # spec.violations
+    gap = np.where(violated, z_next - spec._threshold_normalized, 0.0)
     d_safe = np.sqrt(np.sum(gap**2, axis=-1))  # eq. 19: only the violated concerns count
     safety = -d_safe  # eq. 18: 0 when safe
     return {

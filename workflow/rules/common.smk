@@ -42,6 +42,8 @@ PI_POLICY_ALGO = "ddpg" if "ddpg" in ALGOS else ALGOS[0]
 # longest (TD3) is the one on the critical path; the others run beside its training.
 EVAL_CONTROLLERS = ["operator", "pi", *ALGOS, *OFFLINE_ALGOS]
 LAST_AGENT = "td3" if "td3" in ALGOS else ALGOS[-1]
+# Its rollouts job runs alone after the training (Snakemake gives it fewer on fewer cores).
+LAST_EVAL_THREADS = max(config["evaluate"]["threads"], 2)
 
 
 def out(path):

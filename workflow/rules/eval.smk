@@ -26,6 +26,13 @@ def controller_policies(controller):
     return []
 
 
+def rollouts_threads(wildcards):
+    """Cores of one rollouts job: LAST_EVAL_THREADS for the last agent's, evaluate.threads else."""
+    if wildcards.controller == LAST_AGENT:
+        return LAST_EVAL_THREADS
+    return config["evaluate"]["threads"]
+
+
 def rollouts_inputs(wildcards):
     """The world, the controller (its policies or the PI loop), and the plant's summary when the logs are its."""
     inputs = {
@@ -78,10 +85,11 @@ rule evaluate_rollouts:
         out("benchmarks/evaluate_rollouts_{controller}.tsv")
     wildcard_constraints:
         controller="|".join(EVAL_CONTROLLERS),
-    # The last agent's job is on the critical path: it goes first. The others run on the core the
-    # shorter training jobs leave free, so every job takes evaluate.threads (1) cores.
+    # The last agent's job is on the critical path: it goes first, and with nothing else left to
+    # run it forks its plant rollouts over LAST_EVAL_THREADS cores. The others run on the core the
+    # shorter training jobs leave free, so each takes evaluate.threads (1) cores.
     priority: lambda wildcards: PRIORITY["evaluate"] if wildcards.controller == LAST_AGENT else 0
-    threads: config["evaluate"]["threads"]
+    threads: rollouts_threads
     resources:
         mem_mb=2000,
         runtime=30,
