@@ -72,8 +72,9 @@ class _Conv:
         idx = self._gather.get(n)
         if idx is None:
             k, p, h, w = self.k, self.pad, self.h_in, self.w_in
-            r = torch.arange(self.h).view(-1, 1, 1, 1) + torch.arange(k).view(1, 1, -1, 1) - p  # (H', 1, k, 1)
-            c = torch.arange(self.w).view(1, -1, 1, 1) + torch.arange(k).view(1, 1, 1, -1) - p  # (1, W', 1, k)
+            # the input row and column of each output pixel's taps: (H', 1, k, 1) and (1, W', 1, k)
+            r = torch.arange(self.h).view(-1, 1, 1, 1) + torch.arange(k).view(1, 1, -1, 1) - p
+            c = torch.arange(self.w).view(1, -1, 1, 1) + torch.arange(k).view(1, 1, 1, -1) - p
             inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)  # (H', W', k, k)
             pixel = torch.where(inside, r * w + c, -1)
             per_sample = torch.arange(n).view(-1, 1, 1, 1, 1) * (h * w) + pixel  # (n, H', W', k, k)
