@@ -330,6 +330,7 @@ def test_weights_only_round_trip(trained, system, tmp_path):
 def test_same_seed_same_model():
     f = code_system(1200, seed=3)
     params = {**FAST, "epochs": 1, "ensemble": 1, "channels": [8, 8], "hidden": 16}
+
     def settings():
         return (
             torch.are_deterministic_algorithms_enabled(),
