@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -453,3 +454,45 @@ def test_stage_carrying_the_focus_channels_writes_the_longer_code(small, tmp_pat
     np.testing.assert_allclose(codes["code_10"] * model.scale_[i] + model.mean_[i], x, rtol=1e-12, atol=1e-12)
     assert all(m["physical"][c]["r2"] > 0.999999 for c in focus)  # read back, not decoded
     assert any("carried beside the 5 learned codes" in s for s in lines)
+
+
+def test_tradeoff_script_runs_the_stage_for_each_setting(small, tmp_path):
+    """scripts/sdae_tradeoff.py as a user runs it: one row per setting, each the stage's own metrics."""
+    import subprocess
+    import sys
+
+    import yaml
+    from conftest import toy_reward_spec
+
+    df, sel = small
+    root = tmp_path / "results"
+    write_clean(root / "clean", df, TARGET, ACTION, SAFETY)
+    (root / "screen").mkdir()
+    (root / "screen/selected.json").write_text(json.dumps(sel))
+    (root / "reward").mkdir()
+    toy_reward_spec(df.iloc[:2400], SAFETY, target=TARGET).save(root / "reward/spec.json")
+    base = {k: list(v) if isinstance(v, tuple) else v for k, v in FAST.items()}
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump({"seed": 3, "sdae": base}))
+    script = Path(__file__).resolve().parent.parent / "scripts" / "sdae_tradeoff.py"
+    cmd = [sys.executable, str(script), "--results", str(root), "--config", str(tmp_path / "config.yaml")]
+    cmd += ["--try", "focus_weight=1,tail_weight=0", "--try", "focus_weight=10", "--threads", "1"]
+    cmd += ["--json", str(tmp_path / "rows.json")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    rows = json.loads((tmp_path / "rows.json").read_text())
+    assert [r["setting"] for r in rows] == ["focus_weight=1,tail_weight=0", "focus_weight=10"]
+    assert len(done.stdout.strip().splitlines()) == 2
+    # the second row is what the stage itself writes for that setting
+    inputs = {
+        "logs": root / "clean/logs.parquet",
+        "selected": root / "screen/selected.json",
+        "channels": root / "clean/channels.csv",
+        "reward": root / "reward/spec.json",
+    }
+    params = parse(Params, {**base, "focus_weight": 10})
+    run(inputs, tmp_path / "direct", params, seed=3, threads=1, log=lambda _: None)
+    m = json.loads((tmp_path / "direct/metrics.json").read_text())
+    assert rows[1]["mean_r2"] == m["r2"] and rows[1]["focus_r2_min"] == m["limits"]["r2_min"]
+    # a missing input is one line naming the file
+    bad = subprocess.run([*cmd[:3], str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "logs.parquet" in bad.stderr and "Traceback" not in bad.stderr
