@@ -114,9 +114,9 @@ def main(argv=None) -> int:
             row = {"setting": text, **score(metrics)}
             rows.append(row)
             decoded = "; ".join(f"{c} {r:.2f}/{p:.2f}" for c, (r, p) in row["decoded"].items())
-            focus = "n/a" if row["focus_r2_min"] is None else f"{row['focus_r2_min']:.3f}"
+            focus = "n/a" if row["focus_r2_min"] is None else f"{row['focus_r2_min']:.4f}"
             print(
-                f"{text:40s} mean R² {row['mean_r2']:.3f} | reward channels min {focus} | "
+                f"{text:40s} mean R² {row['mean_r2']:.4f} | reward channels min {focus} | "
                 f"worst {row['worst_channel']} {row['worst_r2']:.3f} | decoded recall/precision "
                 f"{decoded or 'none scored'} | {row['fit_seconds']:.0f} s",
                 flush=True,
