@@ -458,3 +458,26 @@ def test_explicit_channels_are_read_from_the_state_and_kept_within_their_trainin
     assert (
         torch.isfinite(world.state_low).all() and torch.isinf(LearnedWorld.from_results(root).state_low).all()
     )
+
+
+def test_a_bounded_world_keeps_the_state_within_its_training_range(root, world):
+    """``bounded``: any world (here the plain 7-code one) can keep its state in the training codes' range."""
+    assert not world.bounded and torch.isinf(world.state_high).all()  # the source's world: unbounded
+    bounded = LearnedWorld.from_results(root, bounded=True)
+    train = bounded.codes[bounded.frame["split"].to_numpy() == "train"]
+    np.testing.assert_array_equal(bounded.state_low.numpy(), train.min(0))
+    np.testing.assert_array_equal(bounded.state_high.numpy(), train.max(0))
+    free, kept = (
+        LearnedDredgerVectorEnv(3, world=w, horizon=300, transition_noise=40.0) for w in (world, bounded)
+    )
+    free.reset(seed=[0, 1, 2])
+    kept.reset(seed=[0, 1, 2])
+    left = False
+    for _ in range(100):
+        free.step(np.ones((3, 1), dtype=np.float32))
+        kept.step(np.ones((3, 1), dtype=np.float32))
+        state = kept._episodes.history[:, -1].numpy()
+        assert (state >= train.min(0)).all() and (state <= train.max(0)).all()
+        loose = free._episodes.history[:, -1].numpy()
+        left |= bool(((loose < train.min(0)) | (loose > train.max(0))).any())
+    assert left  # at this noise the unbounded world leaves the range: the bound is what keeps it in

@@ -78,7 +78,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     from pplc.agents.fixed_starts import operator_actions, summarise
 
     outdir = Path(outdir)
-    world = load_world(inputs)
+    world = load_world(inputs, params.bounded)
     starts, score = fixed_start_scorer(world, params)
     scores = score(lambda s, amap: operator_actions(world, amap, s))
     operator = summarise(scores, list(world.spec.concerns))

@@ -64,6 +64,11 @@ class Params(AgentParams):
     halt_on_uncertainty: bool = param(
         False, "Beyond the source: MOReL's halt, end an episode when the spread leaves the held-out range."
     )
+    bounded: bool | None = param(
+        None,
+        "Keep the learned env's state within its range in the training codes; null: only when the "
+        "SDAE carries channels beside its code (docs/fidelity.md).",
+    )
     rate_limit_m_min_per_s: float | None = param(
         None,
         "Largest setpoint change per second; null: the percentile of the operators' changes.",
@@ -98,8 +103,9 @@ def env_options(params: Params) -> dict:
     }
 
 
-def load_world(inputs):
-    """The learned world from the files the rule handed in (never a folder it was not given)."""
+def load_world(inputs, bounded: bool | None = None):
+    """The learned world from the files the rule handed in (never a folder it was not given);
+    ``bounded`` as :class:`~pplc.envs.world.LearnedWorld`'s."""
     import pandas as pd
 
     from pplc.channels import read_channel_table
@@ -117,6 +123,7 @@ def load_world(inputs):
         RewardSpec.load(inputs["reward"]),
         codes,
         read_channel_table(inputs["channels"]).target,
+        bounded,
     )
 
 
@@ -149,7 +156,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     from pplc.envs.vector import LearnedDredgerVectorEnv
 
     outdir, algo = Path(outdir), params.algo
-    world = load_world(inputs)
+    world = load_world(inputs, params.bounded)
     seeds = list(params.seeds)
     envs = LearnedDredgerVectorEnv(len(seeds), world=world, **env_options(params))
     action_map = envs.action_map

@@ -119,8 +119,8 @@ class EpisodeBatch:
 
         The setpoint follows the action through the :class:`ActionMap`; the
         next code is the ensemble's mean (or one drawn member) plus the
-        transition noise (with channels carried explicitly beside the code, the
-        state is kept within its training range); the reward is eq. 15 on the decoded safety channels
+        transition noise (in a ``bounded`` world, kept within the state's
+        training range); the reward is eq. 15 on the decoded safety channels
         of the last and the next code.
         """
         world, opt, n = self.world, self.options, self.n
@@ -142,7 +142,7 @@ class EpisodeBatch:
             if opt.transition_noise > 0:
                 eps = np.stack([rng.standard_normal(world.code_dim) for rng in rngs])
                 nxt = nxt + torch.from_numpy((eps * self.noise_std).astype(np.float32))
-            if world.explicit:  # with explicit channels, the state within its training range (LearnedWorld)
+            if world.bounded:  # the state within its training range (LearnedWorld's ``bounded``)
                 nxt = torch.clamp(nxt, world.state_low, world.state_high)
             self.history = torch.cat([self.history[:, 1:], nxt[:, None]], dim=1)
             decoded = world.decoder(nxt)

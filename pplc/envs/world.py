@@ -103,7 +103,15 @@ class LearnedWorld:
     :class:`~pplc.envs.vector.LearnedDredgerVectorEnv`); it holds no episode state.
     """
 
-    def __init__(self, model: DynamicsModel, sdae: SDAE, spec: RewardSpec, codes: pd.DataFrame, target: str):
+    def __init__(
+        self,
+        model: DynamicsModel,
+        sdae: SDAE,
+        spec: RewardSpec,
+        codes: pd.DataFrame,
+        target: str,
+        bounded: bool | None = None,
+    ):
         check_facts(codes, "codes frame")
         missing = [c for c in (*model.code_columns, model.action) if c not in codes.columns]
         if missing:
@@ -118,15 +126,17 @@ class LearnedWorld:
             raise ValueError(f"no training window of {model.window} rows in one run ends while dredging")
         # the reward's five channels, then the target: one decode per step gives both
         self.decoder = SafetyDecoder(sdae, [*spec.channels, self.target])
-        # Channels carried explicitly beside the code (``sdae.carry_focus``) have no decoder to bound
-        # them (its tanh layers keep decoded channels in range), and the CNN's extrapolation from a
-        # state beyond its training range feeds on itself: with explicit channels the env keeps
-        # every element of the state within its training range (a world cannot show what its logs
-        # never did). Without them nothing is bounded, as in the source.
+        # ``bounded``: the env keeps every element of the state within its range in the training
+        # codes (a world cannot show what its logs never did). The CNN's extrapolation from a state
+        # beyond that range feeds on itself; the decoder's tanh layers keep decoded channels in range,
+        # but not the state. Channels carried beside the code (``sdae.carry_focus``) have no decoder
+        # at all, and a wider code (12 codes) drifts too: ``None`` bounds the state when channels are
+        # carried, and leaves it free otherwise, as in the source.
         self.explicit = list(sdae.explicit)
+        self.bounded = bool(self.explicit) if bounded is None else bool(bounded)
         low = np.full(model.code_dim, -np.inf, dtype=np.float32)
         high = np.full(model.code_dim, np.inf, dtype=np.float32)
-        if self.explicit:
+        if self.bounded:
             train = self.codes[self.frame["split"].to_numpy() == "train"]
             low, high = train.min(0), train.max(0)
         self.state_low, self.state_high = torch.from_numpy(low), torch.from_numpy(high)
@@ -135,7 +145,7 @@ class LearnedWorld:
         self.residual_std = np.asarray(model.residual_std, dtype=np.float64)
 
     @classmethod
-    def from_results(cls, results, arch: str = "improved") -> LearnedWorld:
+    def from_results(cls, results, arch: str = "improved", bounded: bool | None = None) -> LearnedWorld:
         """Load ``sdae/codes.parquet``, ``sdae/model.pt``, ``dynamics/<arch>/model.pt``,
         ``reward/spec.json`` and ``clean/channels.csv`` (for the target channel) under ``results``."""
         model = DynamicsModel.load(results_file(results, "dynamics", arch))
@@ -144,7 +154,7 @@ class LearnedWorld:
         target = read_channel_table(results_file(results, "channels")).target
         codes = pd.read_parquet(results_file(results, "codes"))
         check_facts(codes, results_file(results, "codes"))
-        return cls(model, sdae, spec, codes, target)
+        return cls(model, sdae, spec, codes, target, bounded)
 
     @property
     def window(self) -> int:

@@ -121,7 +121,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
 
     torch.set_num_threads(1)  # the plant rollouts run in ``threads`` processes, one torch thread each
     t_start = time.perf_counter()
-    world = load_world(inputs)
+    world = load_world(inputs, params.bounded)
     ctrls = _controllers(params.controller, inputs, load_policies(inputs.get("policies") or []))
     starts = heldout_starts(world, params.horizon_s, params.starts)
     n = len(starts)

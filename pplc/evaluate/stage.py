@@ -62,6 +62,7 @@ class Params:
         1.0, "The learned env's transition noise, as the agents trained.", config="agents.transition_noise"
     )
     sample_member: bool = param(False, "As the agents trained.", config="agents.sample_member")
+    bounded: bool | None = param(None, "As the agents trained.", config="agents.bounded")
     rate_limit_m_min_per_s: float | None = param(
         None, "As the agents trained.", exclusive_minimum=0, config="agents.rate_limit_m_min_per_s"
     )

@@ -129,7 +129,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
 
     torch.set_num_threads(1)
     t_start = time.perf_counter()
-    world = load_world(inputs)
+    world = load_world(inputs, params.bounded)
     starts = heldout_starts(world, params.horizon_s, params.starts)
     plant_summary = read_json(inputs["summary"])
     rows = plant_second(world, starts)

@@ -721,6 +721,13 @@ properties:
         default: false
         description: 'Beyond the source: MOReL''s halt, end an episode when the spread leaves the held-out
           range.'
+      bounded:
+        type:
+        - boolean
+        - 'null'
+        default: null
+        description: 'Keep the learned env''s state within its range in the training codes; null: only
+          when the SDAE carries channels beside its code (docs/fidelity.md).'
       rate_limit_m_min_per_s:
         type:
         - number
