@@ -139,10 +139,15 @@ class RewardSpec:
 
     # -- eq. 14 --------------------------------------------------------------
     def normalize(self, h) -> np.ndarray:
+        h = self._checked(h)
+        return (h - self.minimum) / self._span
+
+    def _checked(self, h) -> np.ndarray:
+        """``h`` as a float array whose last axis holds one value per channel."""
         h = np.asarray(h, dtype=float)
         if h.shape[-1:] != (len(self.channels),):
             raise ValueError(f"expected last axis of length {len(self.channels)}, got shape {h.shape}")
-        return (h - self.minimum) / self._span
+        return h
 
     @property
     def goal_normalized(self) -> np.ndarray:
@@ -155,14 +160,12 @@ class RewardSpec:
     # -- directional checks ----------------------------------------------------
     def violations(self, h) -> np.ndarray:
         """``(..., 5)`` bool: concern beyond its safety threshold on its alarm side."""
-        h = np.asarray(h, dtype=float)
-        self.normalize(h)  # shape check
+        h = self._checked(h)
         return np.where(self._high, h > self.threshold, h < self.threshold)
 
     def alarms(self, h) -> np.ndarray:
         """``(..., 5)`` bool: concern beyond its alarm limit (False where there is none)."""
-        h = np.asarray(h, dtype=float)
-        self.normalize(h)
+        h = self._checked(h)
         with np.errstate(invalid="ignore"):
             beyond = np.where(self._high, h > self.alarm, h < self.alarm)
         return beyond & np.isfinite(self.alarm)
@@ -234,14 +237,13 @@ def reward_components(h_prev, h_next, spec: RewardSpec) -> dict[str, np.ndarray]
     ``safety_distance`` (eq. 19, violated concerns only, of ``h_next``) and
     ``violations`` (``(..., 5)`` bool, of ``h_next``).
     """
-    h_next = np.asarray(h_next, dtype=float)
     z_prev, z_next = spec.normalize(h_prev), spec.normalize(h_next)  # eq. 14
     goal = spec._goal_normalized
     # eq. 16 (Euclidean norms written out: np.linalg.norm's own arithmetic, without its overhead)
     d_prev = np.sqrt(np.add.reduce(np.square(z_prev - goal), axis=-1))
     d_next = np.sqrt(np.add.reduce(np.square(z_next - goal), axis=-1))
     tendency = -np.maximum(d_next - d_prev, 0.0)  # eq. 17: 0 when closer (or equal), else −increase
-    violated = np.where(spec._high, h_next > spec.threshold, h_next < spec.threshold)  # spec.violations
+    violated = spec.violations(h_next)
     gap = np.where(violated, z_next - spec._threshold_normalized, 0.0)
     d_safe = np.sqrt(np.sum(gap**2, axis=-1))  # eq. 19: only the violated concerns count
     safety = -d_safe  # eq. 18: 0 when safe
