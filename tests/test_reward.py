@@ -43,6 +43,38 @@ def test_tendency_closer_is_zero_farther_is_minus_the_increase(spec):
     assert reward(_goal_plus(vel=2.5), _goal_plus(vel=-2.5), spec) == 0.0
 
 
+def test_signed_tendency_earns_what_moving_away_costs(spec):
+    signed = RewardSpec(**{**_fields(spec), "tendency": "signed"})
+    closer = reward_components(_goal_plus(rho=2), _goal_plus(rho=1), signed)
+    assert closer["tendency"] == pytest.approx(0.1) and closer["reward"] == pytest.approx(0.1)
+    farther = reward_components(_goal_plus(rho=1), _goal_plus(rho=2), signed)
+    assert farther["tendency"] == pytest.approx(-0.1)
+    # the safety term is the same in both forms
+    beyond = _goal_plus(rho=4)
+    assert signed.evaluate(_goal_plus(), beyond)["safety"] == spec.evaluate(_goal_plus(), beyond)["safety"]
+    with pytest.raises(ValueError, match="tendency"):
+        RewardSpec(**{**_fields(spec), "tendency": "both"})
+
+
+def test_the_one_sided_tendency_pays_most_for_giving_up_and_the_signed_one_does_not(spec):
+    """The loophole of eq. 17: a trajectory that leaves the goal once and stays away returns more
+    than one that keeps near the goal with small fluctuations; the signed form ranks them the
+    other way round, with the discounted returns an agent maximises."""
+    t = np.arange(500)
+    gamma = 0.99
+    near = np.tile(_goal_plus(), (500, 1))
+    near[:, 0] += 0.5 * np.sin(t)  # on the goal, fluctuating by 0.05 in normalised units
+    idle = np.tile(_goal_plus(rho=-3), (500, 1))  # low density (far from the goal), still
+    idle[:10, 0] = np.linspace(5, 2, 10)  # it gets there in 10 s
+    signed = RewardSpec(**{**_fields(spec), "tendency": "signed"})
+
+    def ret(h, s):
+        return float(np.sum(gamma ** t[:-1] * s.reward(h[:-1], h[1:])))
+
+    assert ret(idle, spec) > ret(near, spec)  # the loophole
+    assert ret(idle, signed) < ret(near, signed)  # closed
+
+
 def test_upper_limit_violation_counts_the_distance_beyond_the_threshold(spec):
     c = reward_components(_goal_plus(), _goal_plus(rho=4), spec)  # density 9 > 8
     assert c["violations"].tolist() == [True, False, False, False, False]
@@ -98,6 +130,7 @@ def _fields(spec: RewardSpec) -> dict:
             "threshold",
             "alarm",
             "safety_weight",
+            "tendency",
         )
     }
 
@@ -238,6 +271,7 @@ def test_run_reward_without_som(tmp_path):
     assert all(e["som_rank"] is None for e in spec["per_concern"])
     assert spec["threshold_method"]["z"] == pytest.approx(gaussian_z(0.9))
     assert spec["params"]["confidence"] == 0.9
+    assert spec["tendency"] == "one_sided"  # the source's eq. 17 unless asked
     assert any("role only" in line for line in lines)
 
 

@@ -97,7 +97,9 @@ def build_spec(
         goal_basis = "too few safe top rows: all rows with concentration at or above the quantile"
         log(f"reward: warning: {goal_basis}")
     goal = np.median(H[rows], axis=0)
-    spec = RewardSpec(channels, concerns, sides, lo, hi, goal, thr, alarm, float(params.safety_weight))
+    spec = RewardSpec(
+        channels, concerns, sides, lo, hi, goal, thr, alarm, float(params.safety_weight), params.tendency
+    )
 
     n_som = len(som) if som is not None else 0
     per = []
@@ -178,7 +180,11 @@ def build_spec(
             "reward": {
                 "eq15": "r = r_j + safety_weight * r_s",
                 "eq16": "d = ||h_norm - goal_norm||_2",
-                "eq17": "r_j = 0 if d_next <= d_prev else -(d_next - d_prev)",
+                "eq17": (
+                    "r_j = d_prev - d_next (signed: the source's eq. 17 without its loophole)"
+                    if params.tendency == "signed"
+                    else "r_j = 0 if d_next <= d_prev else -(d_next - d_prev)"
+                ),
                 "eq18": "r_s = 0 if h_next safe else -d_s",
                 "eq19": "d_s = sqrt(sum over violated concerns of (h_norm - threshold_norm)^2); "
                 "violated: above threshold for side 'high', below for side 'low'",

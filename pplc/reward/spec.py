@@ -38,7 +38,16 @@ Definitions (``x̂`` is normalised, all distances Euclidean in normalised units)
   (``w_s`` = ``safety_weight``, default 1).
 - eq. 16, the distance to the goal ``d_t = ‖ĥ_t − ĥ_goal‖``.
 - eq. 17, the tendency term: ``r^j = 0`` if ``d_{t+1} ≤ d_t`` (moving towards
-  the goal, or standing), else ``r^j = −(d_{t+1} − d_t)``.
+  the goal, or standing), else ``r^j = −(d_{t+1} − d_t)`` (``tendency:
+  one_sided``, the source's).
+- ``tendency: signed``, the loophole closed: ``r^j = d_t − d_{t+1}``, moving
+  towards the goal earns what moving away costs. With eq. 17 as written no
+  transition earns anything: the return is at most 0, and a controller that
+  stops swinging, so that the state settles far from the goal, scores that
+  maximum while producing nothing. The signed term is the same per-step
+  quantity; its discounted sum is ``d_0 − (1 − γ) Σ γ^{t−1} d_t − γ^{T−1} d_T``,
+  so it ranks policies by how close to the goal they keep the state, which is
+  what eq. 16-17 intend (``docs/reward.md``).
 - eq. 18, the safety term on the state reached: ``r^s = 0`` if ``h_{t+1}`` is
   safe, else ``r^s = −d^s_{t+1}``.
 - eq. 19, the distance to the safety thresholds, over the *violated* concerns
@@ -73,6 +82,8 @@ from pplc.io import read_json, write_json
 
 FORMAT = "pplc.reward_spec"
 FORMAT_VERSION = 1
+# eq. 17 as the source writes it, and the signed term that closes its loophole (module docstring)
+TENDENCIES = ("one_sided", "signed")
 
 CONCERN_LABELS = {
     "density": "concentration / density",
@@ -96,6 +107,7 @@ class RewardSpec:
     threshold: np.ndarray
     alarm: np.ndarray
     safety_weight: float = 1.0
+    tendency: str = "one_sided"
     meta: dict = field(default_factory=dict, compare=False)
 
     def __post_init__(self):
@@ -111,6 +123,8 @@ class RewardSpec:
             getattr(self, n).shape != (k,) for n in ("minimum", "maximum", "goal", "threshold", "alarm")
         ):
             raise ValueError("every field of a RewardSpec needs one entry per channel")
+        if self.tendency not in TENDENCIES:
+            raise ValueError(f"tendency must be one of {TENDENCIES}, got {self.tendency!r}")
         if any(s not in ("high", "low") for s in self.sides):
             raise ValueError(f"sides must be 'high' or 'low', got {self.sides}")
         high = np.array([s == "high" for s in self.sides])
@@ -124,11 +138,12 @@ class RewardSpec:
     def __eq__(self, other) -> bool:
         if not isinstance(other, RewardSpec):
             return NotImplemented
-        same = (self.channels, self.concerns, self.sides, self.safety_weight) == (
+        same = (self.channels, self.concerns, self.sides, self.safety_weight, self.tendency) == (
             other.channels,
             other.concerns,
             other.sides,
             other.safety_weight,
+            other.tendency,
         )
         arrays = ("minimum", "maximum", "goal", "threshold", "alarm")
         return same and all(
@@ -197,6 +212,7 @@ class RewardSpec:
             "threshold_normalized": self.threshold_normalized.tolist(),
             "alarm": opt(self.alarm),
             "safety_weight": float(self.safety_weight),
+            "tendency": self.tendency,
         }
         return {**core, **{k: v for k, v in self.meta.items() if k not in core}}
 
@@ -207,7 +223,7 @@ class RewardSpec:
         if int(d.get("version", 0)) > FORMAT_VERSION:
             raise ValueError(f"reward spec version {d['version']} is newer than this code ({FORMAT_VERSION})")
         core = {"format", "version", "channels", "concerns", "sides", "min", "max", "goal", "threshold"}
-        core |= {"alarm", "safety_weight", "goal_normalized", "threshold_normalized"}
+        core |= {"alarm", "safety_weight", "tendency", "goal_normalized", "threshold_normalized"}
         return cls(
             channels=d["channels"],
             concerns=d["concerns"],
@@ -218,6 +234,8 @@ class RewardSpec:
             threshold=d["threshold"],
             alarm=[np.nan if v is None else v for v in d["alarm"]],
             safety_weight=float(d.get("safety_weight", 1.0)),
+            # a spec written before the option existed is the source's eq. 17
+            tendency=str(d.get("tendency", "one_sided")),
             meta={k: v for k, v in d.items() if k not in core},
         )
 
@@ -232,7 +250,7 @@ class RewardSpec:
 def reward_components(h_prev, h_next, spec: RewardSpec) -> dict[str, np.ndarray]:
     """Eq. 15-19 for a batch of transitions, physical units in, shape ``(...)`` out.
 
-    Returns ``reward`` (eq. 15), ``tendency`` (r^j, eq. 17), ``safety`` (r^s,
+    Returns ``reward`` (eq. 15), ``tendency`` (r^j, eq. 17 or its signed form), ``safety`` (r^s,
     eq. 18), ``distance_prev`` / ``distance_next`` (eq. 16),
     ``safety_distance`` (eq. 19, violated concerns only, of ``h_next``) and
     ``violations`` (``(..., 5)`` bool, of ``h_next``).
@@ -242,7 +260,10 @@ def reward_components(h_prev, h_next, spec: RewardSpec) -> dict[str, np.ndarray]
     # eq. 16 (Euclidean norms written out: np.linalg.norm's own arithmetic, without its overhead)
     d_prev = np.sqrt(np.add.reduce(np.square(z_prev - goal), axis=-1))
     d_next = np.sqrt(np.add.reduce(np.square(z_next - goal), axis=-1))
-    tendency = -np.maximum(d_next - d_prev, 0.0)  # eq. 17: 0 when closer (or equal), else −increase
+    if spec.tendency == "signed":
+        tendency = d_prev - d_next  # closer earns what farther costs: no return for standing still far off
+    else:
+        tendency = -np.maximum(d_next - d_prev, 0.0)  # eq. 17: 0 when closer (or equal), else −increase
     violated = spec.violations(h_next)
     gap = np.where(violated, z_next - spec._threshold_normalized, 0.0)
     d_safe = np.sqrt(np.sum(gap**2, axis=-1))  # eq. 19: only the violated concerns count

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from pplc.channels import read_channel_table
 from pplc.io import UserInputError, save_figure, write_json
@@ -41,6 +42,11 @@ class Params:
     )
     min_goal_rows: int = param(10, "Fewer safe goal rows than this fall back to all top rows.", minimum=1)
     safety_weight: float = param(1.0, "Weight of the safety term (w_s of eq. 15).", minimum=0)
+    tendency: Literal["one_sided", "signed"] = param(
+        "one_sided",
+        "Tendency term r^j: 'one_sided' is eq. 17 (never positive; standing still far from the goal "
+        "scores its best), 'signed' is d_prev - d_next (docs/reward.md).",
+    )
     som_confirm_share: float = param(
         1.0,
         "The SOM confirms a channel whose contribution is at least this times the uniform share.",

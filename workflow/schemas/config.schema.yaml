@@ -383,6 +383,14 @@ properties:
         minimum: 0
         default: 1.0
         description: Weight of the safety term (w_s of eq. 15).
+      tendency:
+        type: string
+        enum:
+        - one_sided
+        - signed
+        default: one_sided
+        description: 'Tendency term r^j: ''one_sided'' is eq. 17 (never positive; standing still far from
+          the goal scores its best), ''signed'' is d_prev - d_next (docs/reward.md).'
       som_confirm_share:
         type: number
         minimum: 0
