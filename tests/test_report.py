@@ -123,7 +123,7 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
             params = {**source.table4(), "episodes": 3, "buffer_size": 1000, "twin": twin}
             _json(
                 root / f"agents/{algo}/seed{seed}/metrics.json",
-                {"algo": algo, "seed": seed, "params": params},
+                {"algo": algo, "seed": seed, "params": params, "reward_tendency": "signed"},
             )
             rows.append({"algo": algo, "seed": seed, "return_last50": ret, "fixed_starts_return": ret - 1,
                          "fixed_starts_violation_steps": 40.0, "operator_fixed_starts_return": -19.5,
@@ -228,6 +228,7 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
     ]
     agents = pd.read_csv(out / "agents.csv").set_index("algo")
     assert agents.loc["td3", "return_last50_mean"] == -8.0 and agents.loc["td3", "return_last50_std"] == 2.0
+    assert "with the tendency term `signed`" in _section(md, "## Agents")
     wall = pd.read_csv(out / "wall_time.csv").set_index("job")["s"]
     assert wall.to_dict() == {"agent_td3": 1351.0, "screen": 70.5, "sdae": 46.25, "total": 1467.75}
     # figures: linked relative to report.md, every link resolves

@@ -259,6 +259,7 @@ def test_smoke_agents_write_policies_a_controller_can_run(smoke_run):
     operator = json.loads((root / "agents" / "operator.json").read_text())
     assert len(operator["reward"]["per_start"]) == len(operator["starts"]) == 3  # smoke.yaml: eval_starts 3
     assert (summary["operator_fixed_starts_return"] == operator["reward"]["mean"]).all()
+    tendency = json.loads((root / "reward" / "spec.json").read_text())["tendency"]
     for algo in ("td3", "ddpg"):
         for seed in (0, 1):
             folder = root / "agents" / algo / f"seed{seed}"
@@ -269,6 +270,7 @@ def test_smoke_agents_write_policies_a_controller_can_run(smoke_run):
             assert (
                 m["algo"] == algo and m["env_steps"] == 180 and m["return_last50"] == curve["return"].mean()
             )
+            assert m["reward_tendency"] == tendency  # the form the returns were summed with
             policy = torch.load(folder / "policy.pt", weights_only=True)
             obs = torch.zeros(1, policy["window"] * policy["code_dim"])
             action = policy_forward(policy["actor"], obs)

@@ -200,6 +200,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
             "fixed_starts_return": fixed["reward"]["mean"],
             "fixed_starts_violation_steps": fixed["violation_steps"]["mean"],
             "fixed_starts": fixed,
+            "reward_tendency": world.spec.tendency,
             "episodes": int(len(curve)),
             "env_steps": int(result.counters["env_steps"]),
             "updates": int(result.counters["updates"]),
@@ -269,7 +270,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         ckpt.unlink(missing_ok=True)
     return StageResult(
         metrics=metrics,
-        params={"rate_limit": action_map.rate_limit},
+        params={"rate_limit": action_map.rate_limit, "reward_tendency": world.spec.tendency},
         artifacts=artifacts,
         curves=mlflow_curves,
         children=children,

@@ -173,7 +173,10 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         "the value `pplc.agents.params` declares as Table 4's (blank: PPLC's own choice).\n"
     )
     md.append(table(data["hyperparameters"]))
-    md.append("Returns from `agents/summary.csv` (mean and standard deviation over seeds, ddof 0):\n")
+    md.append(
+        "Returns from `agents/summary.csv` (mean and standard deviation over seeds, ddof 0), "
+        f"{tables.tendency_sentence(inputs['agents'])}\n"
+    )
     md.append(table(data["agents"]))
     md.append(_figures(figures, outdir, "agents"))
 

@@ -156,6 +156,21 @@ def hyperparameters(metrics_paths) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def tendency_sentence(metrics_paths) -> str:
+    """Which tendency term (``reward.tendency``) the agents' returns were summed with, as a sentence."""
+    forms = sorted({read_json(p).get("reward_tendency", "one_sided") for p in metrics_paths})
+    if forms == ["one_sided"]:
+        return (
+            "with the source's one-sided tendency term (eq. 17: never positive, so a policy that stops "
+            "dredging and lets the state settle scores the best return; `docs/reward.md`):"
+        )
+    return (
+        f"with the tendency term {', '.join(f'`{f}`' for f in forms)} (`reward.tendency`; summed "
+        "over an episode, the signed term is the distance to the goal at the start minus the one at "
+        "the end; `docs/reward.md`):"
+    )
+
+
 def _cell(value):
     """A list as ``64, 64`` so a table cell reads like the source's."""
     if isinstance(value, list | tuple):
