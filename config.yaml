@@ -51,7 +51,11 @@ sdae: {}
 
 som: {}
 
-reward: {}
+# The safety-aware reward (source §4.3.2, eq. 14-19). The tendency term is signed (r^j = d_prev -
+# d_next): the source's one-sided eq. 17 pays the most to a policy that stops dredging
+# (docs/reward.md); `tendency: one_sided` restores it.
+reward:
+  tendency: signed
 
 dynamics:
   archs: [improved, conventional]

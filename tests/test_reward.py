@@ -271,7 +271,9 @@ def test_run_reward_without_som(tmp_path):
     assert all(e["som_rank"] is None for e in spec["per_concern"])
     assert spec["threshold_method"]["z"] == pytest.approx(gaussian_z(0.9))
     assert spec["params"]["confidence"] == 0.9
-    assert spec["tendency"] == "one_sided"  # the source's eq. 17 unless asked
+    assert spec["tendency"] == "signed"  # the loophole closed unless the source's form is asked for
+    run_reward(inputs, None, tmp_path / "source", {"tendency": "one_sided"})
+    assert RewardSpec.load(tmp_path / "source" / "spec.json").tendency == "one_sided"
     assert any("role only" in line for line in lines)
 
 

@@ -57,7 +57,8 @@ def plot_operator(spec: RewardSpec, series: dict, n_train: int, rolling_s: int, 
         )
     for a in axes:
         a.grid(alpha=0.3)
-    title = "Operator's logged trajectory under the safety-aware reward (eq. 15-19)"
+    form = "signed tendency" if spec.tendency == "signed" else "one-sided tendency, eq. 17 as the source"
+    title = f"Operator's logged trajectory under the safety-aware reward (eq. 15-19, {form})"
     te, al = summary["test"], summary["all"]
     if te["reward_per_hour"] is not None and al["reward_per_hour"] is not None:
         title += f": {al['reward_per_hour']:.1f} per hour overall, {te['reward_per_hour']:.1f} held out"

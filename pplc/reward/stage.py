@@ -43,9 +43,10 @@ class Params:
     min_goal_rows: int = param(10, "Fewer safe goal rows than this fall back to all top rows.", minimum=1)
     safety_weight: float = param(1.0, "Weight of the safety term (w_s of eq. 15).", minimum=0)
     tendency: Literal["one_sided", "signed"] = param(
-        "one_sided",
-        "Tendency term r^j: 'one_sided' is eq. 17 (never positive; standing still far from the goal "
-        "scores its best), 'signed' is d_prev - d_next (docs/reward.md).",
+        "signed",
+        "Tendency term r^j: 'signed' is d_prev - d_next; 'one_sided' is the source's eq. 17, never "
+        "positive, so a policy that stops dredging and lets the state settle scores its best "
+        "return (docs/reward.md).",
     )
     som_confirm_share: float = param(
         1.0,

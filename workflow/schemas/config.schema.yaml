@@ -388,9 +388,10 @@ properties:
         enum:
         - one_sided
         - signed
-        default: one_sided
-        description: 'Tendency term r^j: ''one_sided'' is eq. 17 (never positive; standing still far from
-          the goal scores its best), ''signed'' is d_prev - d_next (docs/reward.md).'
+        default: signed
+        description: 'Tendency term r^j: ''signed'' is d_prev - d_next; ''one_sided'' is the source''s
+          eq. 17, never positive, so a policy that stops dredging and lets the state settle scores its
+          best return (docs/reward.md).'
       som_confirm_share:
         type: number
         minimum: 0
