@@ -20,6 +20,7 @@ from pplc.params import param
 from pplc.reward.baseline import operator_baseline
 from pplc.reward.build import build_spec, entry_alarm, read_som_ranks
 from pplc.reward.figures import plot_operator
+from pplc.reward.spec import TENDENCIES
 from pplc.runs import n_train, read_clean_logs, train_part
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
@@ -42,7 +43,7 @@ class Params:
     )
     min_goal_rows: int = param(10, "Fewer safe goal rows than this fall back to all top rows.", minimum=1)
     safety_weight: float = param(1.0, "Weight of the safety term (w_s of eq. 15).", minimum=0)
-    tendency: Literal["one_sided", "signed"] = param(
+    tendency: Literal[TENDENCIES] = param(
         "signed",
         "Tendency term r^j: 'signed' is d_prev - d_next; 'one_sided' is the source's eq. 17, never "
         "positive, so a policy that stops dredging and lets the state settle scores its best "
