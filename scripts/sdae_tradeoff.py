@@ -11,9 +11,10 @@ the screened channels, the channel table and the reward spec under ``--results``
 into a temporary folder, with the stage's seed and threads. The table shows the
 held-out scores that issue 14 sets targets for:
 
-- the mean R² over every standardised channel (target 0.95),
+- the mean R² over every standardised channel (target 0.95), and over the channels that vary in the
+  held-out rows (R² is undefined on a constant one: ``constant_held_out``),
 - the lowest R² of the six channels the reward reads (target 0.97 each),
-- the worst-reconstructed channel,
+- the worst-reconstructed channel of those that vary,
 - the decoded violation recall and precision of each concern with enough
   held-out violation-seconds to score (target 0.9).
 
@@ -62,7 +63,8 @@ def parse_try(text: str) -> dict:
 
 def score(metrics: dict) -> dict:
     """The table's row from a ``sdae/metrics.json``."""
-    physical = {c: v["r2"] for c, v in metrics["physical"].items() if isinstance(v, dict)}
+    constant = set(metrics.get("constant_held_out", []))
+    physical = {c: v["r2"] for c, v in metrics["physical"].items() if isinstance(v, dict) and c not in constant}
     worst = min(physical, key=physical.get)
     limits = metrics.get("limits") or {}
     decoded = {
@@ -72,6 +74,8 @@ def score(metrics: dict) -> dict:
     }
     return {
         "mean_r2": metrics["r2"],
+        "mean_r2_varying": metrics.get("r2_varying", metrics["r2"]),
+        "constant_held_out": sorted(constant),
         "focus_r2_min": limits.get("r2_min"),
         "worst_channel": worst,
         "worst_r2": physical[worst],
@@ -116,7 +120,8 @@ def main(argv=None) -> int:
             decoded = "; ".join(f"{c} {r:.2f}/{p:.2f}" for c, (r, p) in row["decoded"].items())
             focus = "n/a" if row["focus_r2_min"] is None else f"{row['focus_r2_min']:.4f}"
             print(
-                f"{text:40s} mean R² {row['mean_r2']:.4f} | reward channels min {focus} | "
+                f"{text:40s} mean R² {row['mean_r2']:.4f} ({row['mean_r2_varying']:.4f} varying) | "
+                f"reward channels min {focus} | "
                 f"worst {row['worst_channel']} {row['worst_r2']:.3f} | decoded recall/precision "
                 f"{decoded or 'none scored'} | {row['fit_seconds']:.0f} s",
                 flush=True,

@@ -542,6 +542,14 @@ def test_run_dynamics_scores_the_violations_it_sees(sdae_dir, tmp_path):
         d = lim["decoded"][concern]
         assert (d["logged"], d["hits"]) == (v[:, j].sum(), (v[:, j] & s[:, j]).sum())
     assert lim["decoded"]["any"]["logged"] > 0
+    # the references: the code of the second before decoded, and the logs of the second before
+    held = sdae.decode(data.codes[data.test])[:, [sdae.channels_.index(c) for c in spec.channels]]
+    h = spec.violations(held)
+    prev = spec.violations(logged[data.test])
+    for j, concern in enumerate(safety):
+        assert lim["one_step_persistence"][concern]["hits"] == (v[:, j] & h[:, j]).sum()
+        assert lim["logged_persistence"][concern]["hits"] == (v[:, j] & prev[:, j]).sum()
+    assert "limits_logged_persistence_recall_min" in res.metrics
     assert {"limits_one_step_recall_min", "limits_rollout_30_recall_density"} <= set(res.metrics)
     assert any("violations seen, one_step" in s for s in lines)
 

@@ -116,6 +116,7 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
               "persistence": _metrics(0.9719, 0.087, 0.118, 0.9719),
               "limits": {"definition": "...", "channels": ["density", "vacuum"],
                          "one_step": {"density": fid(30, 8, 4), "vacuum": fid(40, 30, 24)},
+                         "logged_persistence": {"density": fid(30, 25, 21), "vacuum": fid(40, 38, 33)},
                          "rollout_60": {"density": fid(4, 2, 1), "vacuum": fid(10, 5, 2)}}})  # fmt: skip
     rows = []
     for algo, twin in (("td3", True), ("ddpg", False)):
@@ -215,7 +216,8 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
     assert lim.loc[("decoded (SDAE)", "density"), "recall"] == pytest.approx(5 / 30)
     assert lim.loc[("one step (CNN, decoded)", "vacuum"), "precision"] == pytest.approx(24 / 30)
     assert lim.loc[("60 s ahead (CNN, decoded)", "density"), "logged_s"] == 4
-    assert len(lim) == 3 + 2 + 2  # the conventional model's views are not the agents' world: left out
+    assert lim.loc[("one step, the logs a second late", "vacuum"), "recall"] == pytest.approx(33 / 40)
+    assert len(lim) == 3 + 2 + 2 + 2  # the conventional model's views are not the agents' world: left out
     assert pd.read_csv(out / "focus_r2.csv")["r2"].tolist() == [0.991, 0.975]
     assert "## Does the learned dredger see the safety limits?" in md
     hyper = pd.read_csv(out / "hyperparameters.csv", keep_default_na=False).set_index("parameter")

@@ -286,6 +286,23 @@ def test_run_sdae_writes_the_contract(small, tmp_path):
     pd.testing.assert_frame_equal(codes, again)
 
 
+def test_a_channel_constant_in_the_held_out_rows_is_named_and_left_out_of_the_varying_mean(small, tmp_path):
+    df, sel = small
+    df = df.copy()
+    df["anchor_move_flag"] = 0.0
+    df.loc[200:260, "anchor_move_flag"] = 1.0  # an operation the held-out rows do not hold
+    sel = {**sel, "channels": [*sel["channels"], "anchor_move_flag", ACTION]}
+    lines = []
+    res = run_sdae(tmp_path / "clean", df, sel, tmp_path / "sdae", dict(FAST), 0, log=lines.append)
+    m = json.loads((tmp_path / "sdae" / "metrics.json").read_text())
+    assert m["constant_held_out"] == ["anchor_move_flag"]
+    others = [v["r2"] for c, v in m["physical"].items() if c != "anchor_move_flag"]
+    assert m["r2_varying"] == pytest.approx(np.mean(others))
+    assert m["r2"] == pytest.approx(np.mean([*others, m["physical"]["anchor_move_flag"]["r2"]]), abs=1e-9)
+    assert res.metrics["n_constant_held_out"] == 1.0
+    assert any("without anchor_move_flag, constant held out" in s for s in lines)
+
+
 def test_unknown_parameter_is_rejected():
     with pytest.raises(UserInputError, match="hiden"):
         parse(Params, {"hiden": (8,)}, "sdae")

@@ -204,7 +204,11 @@ LIMITS_DEFINITION = (
     "held-out rows: the logged safety channels against the same rows seen by the learned world, each judged "
     "by the reward's thresholds (pplc.reward.fidelity): 'decoded' the true codes decoded (the SDAE's "
     "ceiling), 'one_step' the ensemble mean's one-step prediction decoded, 'rollout_<h>' the prediction h "
-    "steps ahead, fed back with the logged actions from evenly spaced held-out starts, decoded"
+    "steps ahead, fed back with the logged actions from evenly spaced held-out starts, decoded; two "
+    "references for the one-step view: 'one_step_persistence' the code of the second before decoded "
+    "(a model that predicts no change), 'logged_persistence' the logged channels of the second before "
+    "(how far the logs' own second-to-second flicker across the thresholds lets one second foretell the "
+    "next)"
 )
 
 
@@ -238,6 +242,11 @@ def limits(
 
     out["decoded"] = judge(te + 1, data.codes[te + 1])
     out["one_step"] = judge(te + 1, one_step_mean)  # predicted once, by one_step
+    out["one_step_persistence"] = judge(te + 1, data.codes[te])
+    # the logs themselves, one second late: measurement noise makes violation-seconds flicker, which no
+    # forecast of the state can foretell; rows need both seconds logged
+    both = np.isfinite(logged[te]).all(1) & np.isfinite(logged[te + 1]).all(1)
+    out["logged_persistence"] = limit_fidelity(spec, logged[te + 1][both], logged[te][both])
     for h in horizons:
         t0 = rollout_starts(data.frame, data.window, int(h), n_starts)
         if len(t0) < 3:

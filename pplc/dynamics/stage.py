@@ -152,7 +152,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         final_val_loss=last.get("val_loss", float("nan")),
     )
     if fidelity is not None:
-        for where in [k for k in fidelity if k == "decoded" or k == "one_step" or k.startswith("rollout_")]:
+        for where in [k for k in fidelity if isinstance(fidelity[k], dict) and "any" in fidelity[k]]:
             flat.update(flat_fidelity(fidelity[where], f"limits_{where}", spec.concerns))
             log(f"dynamics {arch}: violations seen, {where} (recall/precision, logged s): "
                 f"{fidelity_line(fidelity[where], spec.concerns)}")  # fmt: skip

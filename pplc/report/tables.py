@@ -76,14 +76,20 @@ def dynamics(metrics_paths) -> pd.DataFrame:
 
 
 LIMIT_COLUMNS = ("concern", "view", "logged_s", "seen_s", "recall", "precision", "scored")
+#: The dynamics stage's references for the one-step view (pplc.dynamics.evaluate.limits).
+REFERENCE_VIEWS = {
+    "one_step_persistence": "one step, no change (code held, decoded)",
+    "logged_persistence": "one step, the logs a second late",
+}
 
 
 def limits(sdae_path, dynamics_paths) -> pd.DataFrame:
     """Issue "fidelity at the limits": each concern's held-out violation recall and precision, per view.
 
-    Views: the SDAE's reconstruction (``sdae/metrics.json``), and the improved
-    ensemble's one-step and h-step predictions decoded (its ``limits``); a
-    view whose stage was run without the reward spec is absent.
+    Views: the SDAE's reconstruction (``sdae/metrics.json``), the improved
+    ensemble's one-step and h-step predictions decoded (its ``limits``), and the
+    one-step view's two references (``REFERENCE_VIEWS``); a view whose stage was
+    run without the reward spec is absent.
     """
     views = []
     sd = (read_json(sdae_path).get("limits") or {}).get("decoded")
@@ -94,7 +100,9 @@ def limits(sdae_path, dynamics_paths) -> pd.DataFrame:
         if m.get("arch", Path(path).parent.name) != "improved" or not m.get("limits"):
             continue
         for key, part in m["limits"].items():
-            if key == "one_step" or key.startswith("rollout_"):
+            if key in REFERENCE_VIEWS:
+                views.append((REFERENCE_VIEWS[key], part))
+            elif key == "one_step" or key.startswith("rollout_"):
                 label = "one step" if key == "one_step" else f"{key.split('_')[1]} s ahead"
                 views.append((f"{label} (CNN, decoded)", part))
     rows = []

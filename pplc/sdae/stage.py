@@ -245,9 +245,17 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     sd_test, sd_train = block(test, rec), block(train, rec)
     pca_test, pca_train = block(test, rec_pca), block(train, rec_pca)
     std_only = {k: sd_test[k] for k in METRIC_NAMES}
+    # R² is undefined on a channel that never changes in the held-out rows (a flag of an operation that
+    # the held-out hours happen not to hold): eq. 27 gives it 0 or 1 by scikit-learn's convention, which
+    # measures nothing. The mean over the channels that vary is reported beside the mean over all.
+    constant = [c for i, c in enumerate(channels) if np.ptp(X[n_train:, i]) == 0]
+    varying = [c for c in channels if c not in constant]
+    r2_varying = float(np.mean([sd_test["physical"][c]["r2"] for c in varying])) if varying else float("nan")
     metrics_json = {
         **std_only,
         "standardized": std_only,
+        "r2_varying": r2_varying,
+        "constant_held_out": constant,
         "physical": sd_test["physical"],
         "pca": {
             **{k: pca_test[k] for k in METRIC_NAMES},
@@ -341,6 +349,8 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         flat.update({f"pca_target_{k}": pca_test["physical"][target][k] for k in METRIC_NAMES})
     r2s = [sd_test["physical"][c]["r2"] for c in channels]
     flat["r2_min_channel"] = float(min(r2s))
+    flat["r2_varying"] = r2_varying
+    flat["n_constant_held_out"] = float(len(constant))
     flat.update({f"r2_{c}": sd_test["physical"][c]["r2"] for c in channels})
     flat.update(
         n_train=float(n_train),
@@ -364,7 +374,8 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         curves[f"sdae_{phase}_val_loss"] = [r["val_loss"] for r in rows]
     log(
         f"sdae: held-out R² {sd_test['r2']:.4f} EVS {sd_test['evs']:.4f} "
-        f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
+        + (f"({r2_varying:.4f} without {', '.join(constant)}, constant held out) " if constant else "")
+        + f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
         f"worst channel R² {min(r2s):.3f}"
         + (f", worst focus channel R² {limits['r2_min']:.3f}" if limits else "")
         + f"; {time.perf_counter() - t_start:.1f} s in all"
