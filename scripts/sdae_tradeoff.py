@@ -64,7 +64,9 @@ def parse_try(text: str) -> dict:
 def score(metrics: dict) -> dict:
     """The table's row from a ``sdae/metrics.json``."""
     constant = set(metrics.get("constant_held_out", []))
-    physical = {c: v["r2"] for c, v in metrics["physical"].items() if isinstance(v, dict) and c not in constant}
+    physical = {
+        c: v["r2"] for c, v in metrics["physical"].items() if isinstance(v, dict) and c not in constant
+    }
     worst = min(physical, key=physical.get)
     limits = metrics.get("limits") or {}
     decoded = {

@@ -102,7 +102,10 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
                                        "limits": {"r2": {"density": 0.991, "vacuum": 0.975},
                                                   "decoded": {"density": fid(30, 10, 5),
                                                               "vacuum": fid(40, 40, 36),
-                                                              "any": fid(60, 50, 41)}}})  # fmt: skip
+                                                              "any": fid(60, 50, 41)},
+                                                  "logs_median_3s": {
+                                                      "density": fid(30, 26, 25), "vacuum": fid(40, 39, 38)
+                                                  }}})  # fmt: skip
     (root / "som").mkdir(parents=True)
     pd.DataFrame(
         {"channel": ["vacuum", "density", "power"], "contribution": [0.3, 0.5, 0.2], "rank": [2, 1, 3],
@@ -217,7 +220,8 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
     assert lim.loc[("one step (CNN, decoded)", "vacuum"), "precision"] == pytest.approx(24 / 30)
     assert lim.loc[("60 s ahead (CNN, decoded)", "density"), "logged_s"] == 4
     assert lim.loc[("one step, the logs a second late", "vacuum"), "recall"] == pytest.approx(33 / 40)
-    assert len(lim) == 3 + 2 + 2 + 2  # the conventional model's views are not the agents' world: left out
+    assert lim.loc[("the logs, centred 3-s median", "density"), "precision"] == pytest.approx(25 / 26)
+    assert len(lim) == 3 + 2 + 2 + 2 + 2  # the conventional model's views are not the agents' world: left out
     assert pd.read_csv(out / "focus_r2.csv")["r2"].tolist() == [0.991, 0.975]
     assert "## Does the learned dredger see the safety limits?" in md
     hyper = pd.read_csv(out / "hyperparameters.csv", keep_default_na=False).set_index("parameter")

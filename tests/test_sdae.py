@@ -16,6 +16,7 @@ from scipy.signal import lfilter
 from pplc.io import UserInputError
 from pplc.metrics import regression_metrics
 from pplc.params import parse
+from pplc.runs import read_clean_logs
 from pplc.sdae import SDAE
 from pplc.sdae.stage import Params, run
 
@@ -382,6 +383,17 @@ def test_stage_with_the_reward_spec_weighs_and_reports_the_limits(small, tmp_pat
         hits = (v[:, j] & s[:, j]).sum()
         assert (d["logged"], d["seen"], d["hits"]) == (v[:, j].sum(), s[:, j].sum(), hits)
     assert lim["decoded"]["any"]["logged"] > 0
+    # the reference: each held-out run of the logs through a centred 3-s median (1 or 2 rows at its ends)
+    runs = read_clean_logs(inputs["logs"])["run"].to_numpy()[n_train:]
+    med = np.empty_like(logged)
+    for r in np.unique(runs):
+        idx = np.flatnonzero(runs == r)
+        for k, i in enumerate(idx):
+            med[i] = np.median(logged[idx[max(k - 1, 0) : k + 2]], axis=0)
+    m3 = spec.violations(med)
+    for j, concern in enumerate(SAFETY):
+        assert lim["logs_median_3s"][concern]["hits"] == (v[:, j] & m3[:, j]).sum()
+    assert "limits_logs_median_3s_recall_min" in res.metrics
     assert res.metrics["limits_r2_min"] == lim["r2_min"]
     assert "limits_decoded_recall_density" in res.metrics
     weights = m["params"]["channel_weights"]

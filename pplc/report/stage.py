@@ -160,9 +160,11 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         "the seconds beyond each safety threshold in the logs and in the learned view of the same rows; "
         "recall = share of the logged ones the view shows, precision = share of the shown ones that "
         "happened. A concern with fewer than 20 logged seconds is not scored. The agents learn safety "
-        "only from what this view shows. Two references judge the one-step view: the code of the second "
-        "before, held and decoded (a model that predicts no change), and the logs a second late (measurement "
-        "noise makes violation-seconds flicker, and no forecast of the state foretells noise). "
+        "only from what this view shows. Measurement noise makes violation-seconds flicker across a "
+        "threshold, so three references say how much of each view is within reach: for the decoded one, "
+        "the logs through a centred 3-s running median (a mild denoiser); for the one-step one, the code of "
+        "the second before, held and decoded (a model that predicts no change), and the logs a second late "
+        "(no forecast of the state foretells the noise). "
         "The SDAE's held-out R² of the channels the reward reads:\n"
     )
     md.append(table(data["focus_r2"]))

@@ -88,13 +88,16 @@ def limits(sdae_path, dynamics_paths) -> pd.DataFrame:
 
     Views: the SDAE's reconstruction (``sdae/metrics.json``), the improved
     ensemble's one-step and h-step predictions decoded (its ``limits``), and the
-    one-step view's two references (``REFERENCE_VIEWS``); a view whose stage was
-    run without the reward spec is absent.
+    one-step view's two references (``REFERENCE_VIEWS``) and the decoded view's (the
+    logs through a centred 3-s median); a view whose stage was run without the reward
+    spec is absent.
     """
     views = []
-    sd = (read_json(sdae_path).get("limits") or {}).get("decoded")
-    if sd:
-        views.append(("decoded (SDAE)", sd))
+    sd = read_json(sdae_path).get("limits") or {}
+    if sd.get("decoded"):
+        views.append(("decoded (SDAE)", sd["decoded"]))
+    if sd.get("logs_median_3s"):
+        views.append(("the logs, centred 3-s median", sd["logs_median_3s"]))
     for path in dynamics_paths:
         m = read_json(path)
         if m.get("arch", Path(path).parent.name) != "improved" or not m.get("limits"):

@@ -283,11 +283,21 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         limits = {"focus_channels": focus, "r2": r2_focus, "r2_min": float(min(r2_focus.values()))}
         if spec is not None:
             limits["decoded"] = limit_fidelity(spec, X_test[:, safe_idx], rec[n_train:, safe_idx])
+            # a reference for it: the logs through a centred 3-s running median (per run), a mild denoiser.
+            # Seconds that flicker across a threshold with the measurement noise are lost by it, as by any
+            # denoising reconstruction
+            smooth = (
+                pd.DataFrame(X_test[:, safe_idx])
+                .groupby(logs["run"].to_numpy()[n_train:])
+                .transform(lambda s: s.rolling(3, center=True, min_periods=1).median())
+            )
+            limits["logs_median_3s"] = limit_fidelity(spec, X_test[:, safe_idx], smooth.to_numpy())
             limits["definition"] = (
                 "held-out rows: the logged safety channels and the same rows encoded and decoded, each "
                 "judged by the reward's thresholds; recall = seconds violated in both / in the logs, "
                 f"precision = / after decoding; concerns with fewer than {MIN_SUPPORT} logged seconds are "
-                "not scored"
+                "not scored; 'logs_median_3s': the same for the logs through a centred 3-s running median "
+                "(per run), what a mild denoiser keeps of the logged violations"
                 + ("; the safety channels are carried explicitly, so decoding gives them back exactly"
                    if explicit else "")
             )  # fmt: skip
@@ -365,6 +375,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
         flat["limits_r2_min"] = limits["r2_min"]
         if "decoded" in limits:
             flat.update(flat_fidelity(limits["decoded"], "limits_decoded", spec.concerns))
+            flat.update(flat_fidelity(limits["logs_median_3s"], "limits_logs_median_3s", spec.concerns))
             log(f"sdae: held-out violations seen after decoding (recall/precision, logged s): "
                 f"{fidelity_line(limits['decoded'], spec.concerns)}")  # fmt: skip
     curves = {}
