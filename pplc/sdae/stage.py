@@ -401,7 +401,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
 
 STAGE = Stage(
     name="sdae",
-    help="stacked denoising autoencoder to 7 codes (source §3.1.2, Table 1)",
+    help="stacked denoising autoencoder to code_dim codes, 7 in the source (§3.1.2, Table 1)",
     inputs={
         "logs": CLEAN_LOGS,
         "selected": SELECTED,
