@@ -302,6 +302,12 @@ def test_a_channel_constant_in_the_held_out_rows_is_named_and_left_out_of_the_va
     assert m["r2"] == pytest.approx(np.mean([*others, m["physical"]["anchor_move_flag"]["r2"]]), abs=1e-9)
     assert res.metrics["n_constant_held_out"] == 1.0
     assert any("without anchor_move_flag, constant held out" in s for s in lines)
+    # the figure shows the worst of the channels that vary, and never the constant one
+    from pplc.sdae.stage import _channels_to_show
+
+    z = np.random.default_rng(0).standard_normal((50, 4))
+    shown = _channels_to_show(["cv", "flag", "a", "b"], "cv", z, [0.9, 0.0, 0.5, 0.8], constant=("flag",))
+    assert shown[1] == ("a", "worst reconstructed") and "flag" not in [c for c, _ in shown]
 
 
 def test_unknown_parameter_is_rejected():

@@ -129,16 +129,17 @@ def _plot_reconstruction(path, time_min, actual, sdae, pca, channels, why, units
     save_figure(path, fig, dpi=110)
 
 
-def _channels_to_show(channels, target, z_train, r2_test, k=3):
-    """(channel, why) for the figure: the target, the worst-reconstructed other channel,
-    then the other channels least correlated with the target (what the target does not show)."""
+def _channels_to_show(channels, target, z_train, r2_test, k=3, constant=()):
+    """(channel, why) for the figure: the target, the worst-reconstructed other channel of those
+    that vary held out (``constant``: those that do not, whose R² is undefined), then the other
+    channels least correlated with the target (what the target does not show)."""
     shown = [(target, "target")] if target in channels else []
     rest = [i for i, c in enumerate(channels) if c != target]
     if not rest:
         return shown
-    worst = min(rest, key=lambda i: r2_test[i])
+    worst = min(rest, key=lambda i: (channels[i] in constant, r2_test[i]))
     shown.append((channels[worst], "worst reconstructed"))
-    rest.remove(worst)
+    rest = [i for i in rest if i != worst and channels[i] not in constant]
     if target in channels:
         t = z_train[:, channels.index(target)]
         r = np.abs(pearson(z_train[:, rest], t))
@@ -317,7 +318,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     write_csv(curve_path, curve)
 
     shown_why = _channels_to_show(
-        channels, target, Z[:n_train], [sd_test["physical"][c]["r2"] for c in channels]
+        channels, target, Z[:n_train], [sd_test["physical"][c]["r2"] for c in channels], constant=constant
     )
     shown, why = [c for c, _ in shown_why], [w for _, w in shown_why]
     idx = [channels.index(c) for c in shown]
