@@ -405,7 +405,7 @@ def test_stage_with_the_reward_spec_weighs_and_reports_the_limits(small, tmp_pat
     weights = m["params"]["channel_weights"]
     assert [w for w, c in zip(weights, sel["channels"]) if c in lim["focus_channels"]] == [10.0] * 6
     assert any("near a safety limit" in s for s in lines)
-    assert any("seen after decoding" in s for s in lines)
+    assert any("seen after decoding" in s and "centred 3-s median" in s for s in lines)
 
 
 def test_without_the_reward_spec_only_the_target_is_weighted(small, tmp_path):

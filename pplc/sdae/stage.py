@@ -378,7 +378,8 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
             flat.update(flat_fidelity(limits["decoded"], "limits_decoded", spec.concerns))
             flat.update(flat_fidelity(limits["logs_median_3s"], "limits_logs_median_3s", spec.concerns))
             log(f"sdae: held-out violations seen after decoding (recall/precision, logged s): "
-                f"{fidelity_line(limits['decoded'], spec.concerns)}")  # fmt: skip
+                f"{fidelity_line(limits['decoded'], spec.concerns)}; the logs' centred 3-s median: "
+                f"{fidelity_line(limits['logs_median_3s'], spec.concerns)}")  # fmt: skip
     curves = {}
     for phase in dict.fromkeys(r["phase"] for r in model.history_):
         rows = [r for r in model.history_ if r["phase"] == phase]
