@@ -371,3 +371,34 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
     assert "fig10.png" in artifacts
     artifacts = {a.path for a in c.list_artifacts(children["som"].info.run_id)}
     assert "contributions.csv" in artifacts
+
+
+def test_limits_vs_plant_script_judges_the_stage_views_against_the_plant_state(smoke_run, tmp_path):
+    """scripts/limits_vs_plant.py re-runs the smoke run's plant: against the logs its views are the
+    dynamics stage's own, and a config whose plant did not write these logs is refused in one line."""
+    root, _ = smoke_run
+    script = ROOT / "scripts" / "limits_vs_plant.py"
+    cmd = [sys.executable, str(script), "--results", str(root), "--config", str(ROOT / "tests/smoke.yaml")]
+    done = subprocess.run(
+        [*cmd, "--json", str(tmp_path / "v.json")], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    result = json.loads((tmp_path / "v.json").read_text())
+    stage = json.loads((root / "dynamics" / "improved" / "metrics.json").read_text())["limits"]
+    for view in ("decoded", "one_step", "one_step_persistence"):
+        for concern in [*result["concerns"], "any"]:
+            mine, theirs = result["against_logs"][view][concern], stage[view][concern]
+            assert [mine[k] for k in ("logged", "seen", "hits")] == [
+                theirs[k] for k in ("logged", "seen", "hits")
+            ]
+    # the state of the next second, judged against itself, is the reference every view is scored on
+    state = result["against_state"]
+    assert state["logs"]["any"]["logged"] == state["one_step"]["any"]["logged"]
+    assert result["against_logs"]["state"]["any"]["seen"] == state["logs"]["any"]["logged"]
+    # another plant (twice the sensor noise) did not write these logs
+    (tmp_path / "other.yaml").write_text(yaml.safe_dump({"plant": {"sensors": {"noise_scale": 2.0}}}))
+    bad = subprocess.run(
+        [*cmd, "--config", str(tmp_path / "other.yaml")], capture_output=True, text=True, timeout=300
+    )
+    assert bad.returncode == 2 and "raw/logs.parquet" in bad.stderr and "Traceback" not in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
