@@ -102,6 +102,42 @@ def test_validity_table_leaves_out_forced_stops_and_scores_sign_and_ratio():
     assert vac["sign_agreement"] == pytest.approx(2 / 3)
 
 
+def test_validity_responses_are_measured_from_the_held_setpoint_of_the_same_start():
+    """The response is the stepped run minus the baseline (factor 1) from the same start: a drift both
+    runs share cancels, a start forced to stop in either run is left out, and only a response above
+    the channel's noise moves."""
+    drift = np.array([[5.0, 3.0], [-5.0, -3.0], [4.0, 2.0], [1.0, 1.0]])  # what happens anyway
+    effect = np.array([[1.0, 0.01], [2.0, -0.01], [3.0, 0.01], [9.0, 9.0]])  # what the step does
+    no_stop = np.zeros(4, dtype=bool)
+    plant = {(1.0, 60): (drift, np.array([False, False, False, True])), (1.3, 60): (drift + effect, no_stop)}
+    learned = {(1.0, 60): np.zeros((4, 2)), (1.3, 60): 0.5 * effect}  # half the effect, none of the drift
+    table = validity_table(plant, learned, ["cv", "vacuum"], noise_std=[0.5, 0.5])
+    assert set(table["factor"]) == {1.3}  # the baseline itself is not a row
+    cv = table[table["channel"] == "cv"].iloc[0]
+    assert cv["n"] == 3 and cv["left_out_forced_stop"] == 1  # the baseline's forced stop counts
+    assert cv["plant_response_mean"] == pytest.approx(2.0) and cv["response_ratio"] == pytest.approx(0.5)
+    assert cv["response_sign_agreement"] == 1.0 and cv["response_correlation"] == pytest.approx(1.0)
+    assert cv["sign_agreement"] == pytest.approx(2 / 3)  # the change from the start carries the drift
+    assert cv["moves"] and not table[table["channel"] == "vacuum"].iloc[0]["moves"]
+    # a start whose setpoint in force is zero has no step to respond to
+    idle = validity_table(plant, learned, ["cv", "vacuum"], [0.5, 0.5], no_step=[False, True, False, False])
+    assert idle.iloc[0]["n"] == 2 and idle.iloc[0]["left_out_no_step"] == 1
+    # without the baseline, there is no response to report
+    alone = validity_table({(1.3, 60): plant[(1.3, 60)]}, {(1.3, 60): learned[(1.3, 60)]}, ["cv", "vacuum"])
+    assert alone["response_ratio"].isna().all() and not alone["moves"].any()
+
+
+def test_measurement_noise_is_the_plant_instruments_and_the_densitometer_through_cv():
+    from pplc.evaluate.validity import measurement_noise
+    from pplc.plant.params import PlantParams
+
+    p = PlantParams()
+    noise = measurement_noise(p, ["concentration", "flow_velocity_m_s", "mixture_density_t_m3"])
+    rho = p.sensors.densitometer_noise_t_m3
+    assert noise[2] == pytest.approx(rho) and noise[1] > 0
+    assert noise[0] == pytest.approx(100 * rho / (p.soil.solids_density_t_m3 - p.soil.water_density_t_m3))
+
+
 def test_summary_pools_seeds_and_keeps_each(monkeypatch):
     from pplc.evaluate.stage import summarise
 

@@ -99,7 +99,12 @@ def plot_production_violations(summary: pd.DataFrame, env: str = "plant"):
 
 
 def plot_validity(table: pd.DataFrame):
-    """Sign agreement and learned/plant ratio of the step responses, per channel and hold, per factor."""
+    """Sign agreement and learned/plant ratio per channel and hold, per factor: of the response to the step
+    (the stepped run minus the held one) where the table has it, else of the change from the start.
+    Hatched bars: the plant's mean response is within the channel's measurement noise."""
+    response = "response_ratio" in table and table["response_ratio"].notna().any()
+    sign, ratio = ("response_sign_agreement", "response_ratio") if response else ("sign_agreement", "ratio")
+    what = "response to the step" if response else "change from the start"
     factors = sorted(table["factor"].unique())
     holds = sorted(table["hold_s"].unique())
     channels = list(dict.fromkeys(table["channel"]))
@@ -110,19 +115,26 @@ def plot_validity(table: pd.DataFrame):
         part = table[table["factor"] == factor]
         for j, hs in enumerate(holds):
             rows = part[part["hold_s"] == hs].set_index("channel").reindex(channels)
-            axes[r][0].bar(x + j * width, rows["sign_agreement"], width, label=f"{hs:g} s")
-            axes[r][1].bar(x + j * width, rows["ratio"].clip(-2, 3), width, label=f"{hs:g} s")
+            still = ~rows["moves"].fillna(False).astype(bool) if response else np.zeros(len(rows), bool)
+            hatch = ["//" if s else None for s in still]
+            for k, (col, ax) in enumerate(((sign, axes[r][0]), (ratio, axes[r][1]))):
+                values = rows[col] if k == 0 else rows[col].clip(-2, 3)
+                bars = ax.bar(x + j * width, values, width, label=f"{hs:g} s", color=f"C{j}")
+                for bar, h in zip(bars, hatch):
+                    bar.set_hatch(h)
         axes[r][0].axhline(0.85, color="r", ls="--", lw=1)
         axes[r][0].set_ylim(0, 1.05)
         axes[r][0].set_ylabel(f"sign agreement\n(step to {factor:g}×)")
         axes[r][1].axhline(1.0, color="k", lw=1)
         axes[r][1].axhspan(0.7, 1.3, color="tab:green", alpha=0.15)
-        axes[r][1].set_ylabel(f"learned / plant mean change\n(step to {factor:g}×, clipped to [-2, 3])")
+        axes[r][1].set_ylabel(f"learned / plant mean\n(step to {factor:g}×, clipped to [-2, 3])")
         for ax in axes[r]:
             ax.set_xticks(x + width * (len(holds) - 1) / 2)
             ax.set_xticklabels(channels, rotation=20, fontsize=8, ha="right")
             ax.grid(alpha=0.3, axis="y")
-            ax.legend(fontsize=8, title="held for")
-    fig.suptitle("Step responses of the learned model against the plant from the same starts")
-    fig.tight_layout()
+    hatched = "\n(hatched: the plant's mean response is within the measurement noise)" if response else ""
+    fig.suptitle(f"Learned model against plant, same starts: the {what}{hatched}", x=0.01, ha="left")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, title="held for", ncol=len(holds), fontsize=8, loc="upper right")
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
     return fig

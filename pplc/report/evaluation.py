@@ -27,6 +27,23 @@ VALIDITY_COLUMNS = (
     "ratio",
     "n",
 )
+#: The validity columns the report shows (the rest are in ``report/validity.csv``): the change from
+#: the start and, where the stage measured it, the response to the step (``pplc.evaluate.validity``).
+VALIDITY_SHOWN = (
+    "factor",
+    "hold_s",
+    "channel",
+    "plant_change_mean",
+    "learned_change_mean",
+    "sign_agreement",
+    "ratio",
+    "plant_response_mean",
+    "learned_response_mean",
+    "response_sign_agreement",
+    "response_ratio",
+    "moves",
+    "n",
+)
 #: The headline's columns: what the dredge produces, how long it is unsafe, the target it tracks.
 HEADLINE = {
     "production_m3_h": "production (m³/h)",

@@ -109,11 +109,15 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         data["validity"] = evaluation.read_validity(inputs["validity"])
         md.append(
             "From `eval/validity.csv`: the swing-speed setpoint stepped to `factor` times the one in force "
-            "and held for `hold_s`; the mean change of each channel in the plant and in the learned dredger, "
-            "the share of starts where their signs agree, their correlation and the learned/plant ratio over "
-            "`n` starts.\n"
+            "and held for `hold_s`, and from the same start held where it was. `change`: the mean of the "
+            "hold's last seconds minus the value at the start, in the plant and in the learned dredger, the "
+            "share of starts where their signs agree and the learned/plant ratio of the means. `response`: "
+            "the stepped run minus the held one, the effect of the step itself (the plant replays the same "
+            "disturbances in both). `moves`: the plant's mean response exceeds the channel's measurement "
+            "noise. `n` starts; every column is in `validity.csv`.\n"
         )
-        md.append(table(data["validity"]))
+        shown = [c for c in evaluation.VALIDITY_SHOWN if c in data["validity"].columns]
+        md.append(table(data["validity"][shown]))
     md.append(_figures(figures, outdir, "validity"))
 
     data["channels"], facts = tables.channels(inputs["selected"], inputs["scores"])
