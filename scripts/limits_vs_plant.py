@@ -66,7 +66,9 @@ def _inputs(root: Path) -> dict[str, Path]:
 
 
 def plant_state(paths: dict[str, Path], plant_section: dict):
-    """Re-run the plant that wrote the raw logs; (simulation, its PlantParams). Refuses other logs."""
+    """Re-run the plant that wrote the raw logs; (simulation, its PlantParams, the logs' first timestamp).
+
+    Refuses logs the re-run does not write."""
     from pplc import params as P
     from pplc.plant.params import PlantParams
     from pplc.plant.simulate import run_simulation
@@ -84,7 +86,7 @@ def plant_state(paths: dict[str, Path], plant_section: dict):
             "pass the --config the run used",
             file=paths["raw"],
         )
-    return sim, params
+    return sim, params, raw["timestamp"].iloc[0]
 
 
 def views(paths: dict[str, Path], plant_section: dict, window: int) -> dict:
@@ -92,20 +94,19 @@ def views(paths: dict[str, Path], plant_section: dict, window: int) -> dict:
     from pplc.channels import read_channel_table
     from pplc.dynamics.data import WindowData
     from pplc.dynamics.model import DynamicsModel
-    from pplc.dynamics.stage import _logged_channels
+    from pplc.dynamics.stage import logged_channels
     from pplc.plant.core import ALARM_OUTPUTS
     from pplc.plant.layout import X
     from pplc.reward.fidelity import limit_fidelity
     from pplc.reward.spec import RewardSpec
     from pplc.sdae import SDAE
 
-    sim, params = plant_state(paths, plant_section)
+    sim, params, t0 = plant_state(paths, plant_section)
     action = read_channel_table(paths["channels"]).action
     data = WindowData(pd.read_parquet(paths["codes"]), window=window, action=action, log=lambda _: None)
     spec = RewardSpec.load(paths["spec"])
-    logged = _logged_channels(paths["logs"], data.frame, spec.channels)
+    logged = logged_channels(paths["logs"], data.frame, spec.channels)
     # the plant's row of every codes row: the raw logs are 1 Hz from their first timestamp
-    t0 = pd.read_parquet(paths["raw"], columns=["timestamp"])["timestamp"].iloc[0]
     sec = ((pd.to_datetime(data.frame["timestamp"]) - t0).dt.total_seconds()).round().astype(int).to_numpy()
     state = sim.truth[sec][:, [ALARM_OUTPUTS[c] for c in spec.concerns]]
     ripple = np.array([sim.plant.dist.rows(int(s))[0][X.RIPPLE] for s in sec])

@@ -492,7 +492,7 @@ def test_run_dynamics_scores_the_violations_it_sees(sdae_dir, tmp_path):
 
     from conftest import toy_reward_spec
 
-    from pplc.dynamics.stage import _logged_channels
+    from pplc.dynamics.stage import logged_channels
     from pplc.reward.spec import RewardSpec
     from pplc.sdae import SDAE
 
@@ -530,7 +530,7 @@ def test_run_dynamics_scores_the_violations_it_sees(sdae_dir, tmp_path):
     # "decoded": the true codes of the held-out targets t+1, decoded, against the logged rows
     codes = pd.read_parquet(sdae_dir / "codes.parquet")
     sdae, spec = SDAE.load(sdae_dir / "model.pt"), RewardSpec.load(tmp_path / "spec.json")
-    logged = _logged_channels(tmp_path / "logs.parquet", codes, spec.channels)
+    logged = logged_channels(tmp_path / "logs.parquet", codes, spec.channels)
     assert np.array_equal(logged, logs[list(safety.values())].to_numpy())  # same timestamps here
     from pplc.dynamics.data import WindowData
 
@@ -555,7 +555,7 @@ def test_run_dynamics_scores_the_violations_it_sees(sdae_dir, tmp_path):
 
 
 def test_logged_channels_match_by_timestamp(tmp_path):
-    from pplc.dynamics.stage import _logged_channels
+    from pplc.dynamics.stage import logged_channels
 
     logs, _ = dredger_logs(100)
     logs["split"] = np.where(np.arange(100) < 80, "train", "test")
@@ -563,8 +563,8 @@ def test_logged_channels_match_by_timestamp(tmp_path):
     logs.to_parquet(tmp_path / "logs.parquet", index=False)
     frame = logs[["timestamp"]].iloc[[5, 50, 7]].reset_index(drop=True)
     frame.loc[3, "timestamp"] = pd.Timestamp("2030-01-01")  # not in the logs
-    got = _logged_channels(tmp_path / "logs.parquet", frame, ["cutter_current_a"])
+    got = logged_channels(tmp_path / "logs.parquet", frame, ["cutter_current_a"])
     expected = logs["cutter_current_a"].to_numpy()[[5, 50, 7]]
     assert np.array_equal(got[:3, 0], expected) and np.isnan(got[3, 0])
     with pytest.raises(UserInputError, match="not in the clean logs"):
-        _logged_channels(tmp_path / "logs.parquet", frame, ["no_such_channel"])
+        logged_channels(tmp_path / "logs.parquet", frame, ["no_such_channel"])

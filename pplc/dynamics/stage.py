@@ -75,7 +75,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         fidelity = None
         if inputs.get("reward") and inputs.get("logs"):
             spec = RewardSpec.load(inputs["reward"])
-            logged = _logged_channels(inputs["logs"], data.frame, spec.channels)
+            logged = logged_channels(inputs["logs"], data.frame, spec.channels)
             fidelity = limits(
                 model, data, sdae, spec, logged, params.limit_horizons, params.limit_starts, one_mean
             )
@@ -172,7 +172,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     )
 
 
-def _logged_channels(logs_path, frame: pd.DataFrame, channels) -> np.ndarray:
+def logged_channels(logs_path, frame: pd.DataFrame, channels) -> np.ndarray:
     """The logged ``channels`` at every row of the codes ``frame`` (matched by timestamp; NaN if absent)."""
     logs = read_clean_logs(logs_path)
     missing = [c for c in channels if c not in logs.columns]

@@ -30,13 +30,7 @@ VALIDITY_COLUMNS = (
 #: The validity columns the report shows (the rest are in ``report/validity.csv``): the change from
 #: the start and, where the stage measured it, the response to the step (``pplc.evaluate.validity``).
 VALIDITY_SHOWN = (
-    "factor",
-    "hold_s",
-    "channel",
-    "plant_change_mean",
-    "learned_change_mean",
-    "sign_agreement",
-    "ratio",
+    *(c for c in VALIDITY_COLUMNS if c not in ("env_pair", "correlation", "n")),
     "plant_response_mean",
     "learned_response_mean",
     "response_sign_agreement",
