@@ -109,16 +109,17 @@ def views(paths: dict[str, Path], plant_section: dict, window: int) -> dict:
     # the plant's row of every codes row: the raw logs are 1 Hz from their first timestamp
     sec = ((pd.to_datetime(data.frame["timestamp"]) - t0).dt.total_seconds()).round().astype(int).to_numpy()
     state = sim.truth[sec][:, [ALARM_OUTPUTS[c] for c in spec.concerns]]
-    ripple = np.array([sim.plant.dist.rows(int(s))[0][X.RIPPLE] for s in sec])
-    without_ripple = state.copy()
+    te = data.test
+    rows = te + 1
+    # the ripple tape of the held-out seconds only (one lookup per second)
+    ripple = np.array([sim.plant.dist.rows(int(s))[0][X.RIPPLE] for s in sec[rows]])
+    without_ripple = state[rows].copy()
     j = list(spec.concerns).index("cutter_current")
     without_ripple[:, j] /= 1.0 + params.vessel.cutter.torque_ripple * ripple
 
     sdae = SDAE.load(paths["sdae"])
     model = DynamicsModel.load(paths["model"])
     idx = [sdae.channels_.index(c) for c in spec.channels]
-    te = data.test
-    rows = te + 1
     mean = model.predict_members(data.histories(te), data.actions[te]).mean(0)
     seen = {
         "logs": logged[rows],
@@ -127,7 +128,7 @@ def views(paths: dict[str, Path], plant_section: dict, window: int) -> dict:
         "one_step": sdae.decode(mean)[:, idx],
         "one_step_persistence": sdae.decode(data.codes[te])[:, idx],
         "state_second_before": state[te],
-        "state_without_ripple": without_ripple[rows],
+        "state_without_ripple": without_ripple,
     }
     keep = np.isfinite(logged[rows]).all(1)  # as the dynamics stage: rows with every channel logged
     out = {"rows": int(keep.sum()), "concerns": list(spec.concerns), "against_logs": {}, "against_state": {}}

@@ -135,8 +135,8 @@ def validity_table(
         if base is not None:
             forced = forced | base[1]
         idle = np.zeros(len(forced), dtype=bool) if no_step is None else np.asarray(no_step, dtype=bool)
-        forced = forced & ~idle
-        keep = ~forced & ~idle
+        forced = forced & ~idle  # an idle start counts once, as no step
+        keep = ~(forced | idle)
         learned_d, plant_d = learned_out[(factor, hs)][keep], plant_d[keep]
         if base is not None:
             plant_r = plant_d - base[0][keep]
