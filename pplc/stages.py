@@ -24,6 +24,7 @@ STAGE_MODULES: dict[str, str] = {
     "offline-dataset": "pplc.offline.dataset",
     "offline-agent": "pplc.offline.stage",
     "pi": "pplc.controller.stage",
+    "forecast": "pplc.controller.forecast_stage",
     "evaluate-rollouts": "pplc.evaluate.rollouts",
     "evaluate-validity": "pplc.evaluate.validity",
     "evaluate": "pplc.evaluate.stage",
