@@ -338,7 +338,7 @@ def _quantile(x, q: float) -> float:
 
 
 class LineState:
-    """The trailing rows a deployed forecast needs, one per second; ``now()`` for :meth:`LineForecast.predict`.
+    """The trailing rows a deployed forecast needs, one per second, and ``now()`` to predict from.
 
     Readings that are not finite repeat the channel's last finite one (none
     yet: the row is not counted). ``ready`` once ``min_rows`` rows are in;

@@ -2,12 +2,12 @@
 
 Inputs: ingest's clean logs, its channel table (the target and action roles)
 and the reward spec (its safety channels, their sides). The training rows are
-cut in time: the first ``1 - calibration_share`` fit the line model (:meth:`pplc.controller.forecast.LineForecast.fit`), the
-rest calibrate its margins and choose the (channel, lead) pairs the guard
-checks (:meth:`~pplc.controller.forecast.LineForecast.calibrate`). The test
-split only measures it. Writes ``forecast/model.json`` and
-``forecast/metrics.json``. Nothing here uses the plant: a vessel's own logs
-fit it the same way.
+cut in time: the first ``1 - calibration_share`` fit the line model
+(:meth:`pplc.controller.forecast.LineForecast.fit`); the rest calibrate its
+margins and choose the (channel, lead) pairs the guard checks
+(:meth:`~pplc.controller.forecast.LineForecast.calibrate`). The test split
+only measures it. Writes ``forecast/model.json`` and ``forecast/metrics.json``.
+Nothing here uses the plant: a vessel's own logs fit it the same way.
 """
 
 from __future__ import annotations
