@@ -41,3 +41,6 @@ evaluate:
   horizon_s: 100
   long_horizon_s: 200
   step_holds_s: [20, 60]
+forecast:
+  memory_candidates_s: [60, 120, 240]
+  leads_s: [30, 60]

@@ -195,6 +195,11 @@ class LineForecast:
         c = self.meta.get("checked")
         return np.ones(self.margin.shape, dtype=bool) if c is None else np.asarray(c, dtype=bool)
 
+    @property
+    def history_s(self) -> int:
+        """Seconds of trailing rows a prediction reads (:class:`LineState`'s size)."""
+        return self.memory_s + max(self.yield_window_s, self.bias_window_s) + 1
+
     def _fields(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
 
@@ -347,7 +352,7 @@ class LineState:
 
     def __init__(self, model: LineForecast, min_rows: int = 60):
         self.model = model
-        self.size = model.memory_s + max(model.yield_window_s, model.bias_window_s) + 1
+        self.size = model.history_s
         self.min_rows = int(min_rows)
         k = len(model.channels)
         self._cv = np.zeros(self.size)

@@ -67,6 +67,7 @@ class PredictiveGuard:
         self.interventions = 0  # stretches of seconds the guard acted
         self.seconds_acted = 0
         self._acted = False
+        self.proposed = math.nan
         self._set_indices(None)
 
     @classmethod
@@ -122,6 +123,17 @@ class PredictiveGuard:
     def take_over(self, setpoint_m_min: float) -> None:
         self.inner.take_over(setpoint_m_min)
 
+    def prime(self, rows) -> None:
+        """Take in rows from before the wrapped controller's history (raw rows in ``channel_names`` order).
+
+        Only the guard's own history advances; their setpoint is the row's
+        action channel (the operator's lever).
+        """
+        lever = self.inner._action_idx
+        for row in rows:
+            v = np.asarray(row, dtype=np.float64).reshape(-1)
+            self._push_array(v, float(v[lever]) if 0 <= lever < len(v) else math.nan)
+
     def observe_array(self, values, t) -> None:
         self.inner.observe_array(values, t)
         self._push_array(values)
@@ -167,6 +179,7 @@ class PredictiveGuard:
         self.state.push(got[0], math.nan if sp is None else float(sp), got[1:])
 
     def _cap(self, setpoint: float, reason: str, previous) -> tuple[float, str]:
+        self.proposed = setpoint  # what the wrapped controller asked for this second
         low, _ = self.limits
         if not self.state.ready or setpoint <= low:
             self._acted = False

@@ -123,19 +123,26 @@ def operator_controller(start: PlantStart):
     return lambda obs, t: op.act(obs, t)[0]
 
 
-def row_controller(ctrl, start: PlantStart, channel_names):
+def row_controller(ctrl, start: PlantStart, channel_names, warmup: int | None = None):
     """A deployable controller on raw rows, warmed up on the rows before the start.
 
-    It is reset, shown the ``history`` rows (while the operator was in
-    charge: nothing is decided), and takes over from the setpoint in force,
-    from which its rate limit moves. Rows go in on the controller's fast path
-    (``act_array``) in the plant's channel order.
+    It is reset, shown the last ``warmup`` rows of the ``history`` (all
+    without ``warmup``; while the operator was in charge: nothing is
+    decided), and takes over from the setpoint in force, from which its rate
+    limit moves. A predictive guard (:meth:`prime`) also takes in the rows
+    before those: the line's memory is longer than a controller's warm-up.
+    Rows go in on the controller's fast path (``act_array``) in the plant's
+    channel order.
     """
     ctrl.set_channel_names(channel_names)
     ctrl.reset()
-    t0 = start.row - len(start.history) + 1
-    for j, row in enumerate(start.history):
-        ctrl.observe_array(row, float(t0 + j))
+    history = start.history
+    t0 = start.row - len(history) + 1
+    first = 0 if warmup is None else max(len(history) - int(warmup), 0)
+    if first and hasattr(ctrl, "prime"):
+        ctrl.prime(history[:first])
+    for j in range(first, len(history)):
+        ctrl.observe_array(history[j], float(t0 + j))
     ctrl.take_over(start.setpoint_m_min)
 
     def act(obs, t):

@@ -56,7 +56,15 @@ class Params(EvaluateParams):
     # The evaluation's keys (``evaluate:``, shared with ``evaluate`` and ``evaluate-validity``), and:
 
     controller: str = param(
-        "operator", "Controller of this job (the rule's wildcard): operator, pi or an algorithm.", config=None
+        "operator",
+        "Controller of this job (the rule's wildcard): operator, pi or an algorithm; NAME+guard wraps it in "
+        "the predictive guard (plant only).",
+        config=None,
+    )
+    guarded: tuple[str, ...] = param(
+        ("pi", "td3"),
+        "Controllers also evaluated inside the predictive guard (rows NAME+guard, on the plant only).",
+        job=False,
     )
 
 
@@ -95,8 +103,18 @@ def env_kwargs(params) -> dict:
     )
 
 
+GUARD_SUFFIX = "+guard"
+
+
+def split_guard(name: str) -> tuple[str, bool]:
+    """``"td3+guard"`` → ``("td3", True)``; ``"td3"`` → ``("td3", False)``."""
+    if name.endswith(GUARD_SUFFIX):
+        return name[: -len(GUARD_SUFFIX)], True
+    return name, False
+
+
 def _controllers(name: str, inputs, policies: list[dict]):
-    """(name, seed, policy or None) per controller of this job."""
+    """(name, seed, policy or None) per controller of this job (``name`` without the guard suffix)."""
     if name in ("operator", "pi"):
         if policies:
             raise UserInputError(f"evaluate-rollouts: controller {name!r} takes no --policies")
@@ -122,7 +140,12 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     torch.set_num_threads(1)  # the plant rollouts run in ``threads`` processes, one torch thread each
     t_start = time.perf_counter()
     world = load_world(inputs, params.bounded)
-    ctrls = _controllers(params.controller, inputs, load_policies(inputs.get("policies") or []))
+    base, guarded = split_guard(params.controller)
+    if guarded and (base == "operator" or not inputs.get("forecast")):
+        raise UserInputError(
+            f"evaluate-rollouts: {params.controller!r} needs --forecast and a controller to guard"
+        )
+    ctrls = _controllers(base, inputs, load_policies(inputs.get("policies") or []))
     starts = heldout_starts(world, params.horizon_s, params.starts)
     n = len(starts)
     on_plant = bool(inputs.get("summary"))
@@ -136,7 +159,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     amap = envs.action_map
     noise_seeds = [NOISE_SEED_BASE + i for i in range(n)]
     trajectories = []
-    for name, s, policy in ctrls:
+    # the guard acts on physical rows, which the learned world has only decoded: judged on the plant
+    for name, s, policy in [] if guarded else ctrls:
         if name == "operator":
             act = learned.operator_act(world, amap, starts)
         elif name == "pi":
@@ -151,12 +175,16 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         from pplc.evaluate.plant import replay
 
         plant_summary = read_json(inputs["summary"])
-        plant, pstarts = replay(
-            params.plant, int(plant_summary["seed"]), plant_second(world, starts), params.warmup_s
-        )
+        history = params.warmup_s
+        if guarded:  # the guard's line model looks further back than a controller's warm-up
+            history = max(history, _forecast(inputs).history_s)
+        rows = plant_second(world, starts)
+        plant, pstarts = replay(params.plant, int(plant_summary["seed"]), rows, history)
         log(f"evaluate-rollouts {params.controller}: plant replayed to {len(pstarts)} starts "
             f"({time.perf_counter() - t_start:.0f} s)")  # fmt: skip
-        trajectories += plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers=threads)
+        trajectories += plant_rollouts(
+            inputs, params, plant, starts, pstarts, ctrls, log, workers=threads, guarded=guarded
+        )
         log(f"evaluate-rollouts {params.controller}: plant done ({time.perf_counter() - t_start:.0f} s)")
 
     outdir = Path(outdir)
@@ -186,7 +214,22 @@ def _pi_factory(inputs):
     return lambda: PIController.load(inputs["pi"])
 
 
-def plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers: int = 1):
+def _forecast(inputs):
+    from pplc.controller.forecast import LineForecast
+
+    return LineForecast.from_dict(read_json(inputs["forecast"]))
+
+
+def _guard_factory(inputs, make):
+    """``make()`` wrapped in the predictive guard (``forecast/model.json``, the reward's thresholds)."""
+    from pplc.controller.predictive import PredictiveGuard
+    from pplc.reward.spec import RewardSpec
+
+    forecast, thresholds = _forecast(inputs), RewardSpec.load(inputs["reward"]).threshold
+    return lambda: PredictiveGuard(make(), forecast, thresholds)
+
+
+def plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers: int = 1, guarded=False):
     """Every (controller, start) rollout on the plant, in ``workers`` forked processes.
 
     Each rollout restores the plant from its start's snapshot and resets its
@@ -206,13 +249,15 @@ def plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers: 
         )
         deployed = {(p["algo"], int(p["seed"])): c for p, c in zip(policies, loaded)}
 
+    warmup = params.warmup_s
+
     def maker(name, s):
         if name == "operator":
             return P.operator_controller
-        if name == "pi":
-            pi = _pi_factory(inputs)
-            return lambda st: P.row_controller(pi(), st, CHANNEL_NAMES)
-        return lambda st: P.row_controller(deployed[(name, s)], st, CHANNEL_NAMES)
+        make = _pi_factory(inputs) if name == "pi" else (lambda: deployed[(name, s)])
+        if guarded:
+            make = _guard_factory(inputs, make)
+        return lambda st: P.row_controller(make(), st, CHANNEL_NAMES, warmup)
 
     makers = [(name, s, maker(name, s)) for name, s, _ in ctrls]
     tasks = [(c, j) for c in range(len(makers)) for j in range(len(starts))]
@@ -221,7 +266,8 @@ def plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers: 
         c, j = tasks[i]
         name, s, make = makers[c]
         t0 = time.perf_counter()
-        meta = {"controller": name, "seed": s, "env": "plant", "log_row": int(starts[j])}
+        label = name + GUARD_SUFFIX if guarded else name
+        meta = {"controller": label, "seed": s, "env": "plant", "log_row": int(starts[j])}
         tr = P.run_controller(plant, pstarts[j], make(pstarts[j]), params.long_horizon_s, max_sp, meta)
         tr.meta["start"] = int(starts[j])  # the codes row, as in the learned env
         return tr, time.perf_counter() - t0
@@ -229,7 +275,8 @@ def plant_rollouts(inputs, params, plant, starts, pstarts, ctrls, log, workers: 
     results = map_forked(one_rollout, len(tasks), workers)
     for c, (name, s, _) in enumerate(makers):
         secs = sum(t for (cc, _), (_, t) in zip(tasks, results) if cc == c)
-        log(f"evaluate-rollouts: plant {name} seed {s}: {len(starts)} starts in {secs:.0f} s (summed)")
+        label = name + GUARD_SUFFIX if guarded else name
+        log(f"evaluate-rollouts: plant {label} seed {s}: {len(starts)} starts in {secs:.0f} s (summed)")
     return [tr for tr, _ in results]
 
 
@@ -271,6 +318,9 @@ STAGE = Stage(
         "ingest_report": Input("clean/report.json (ingest's repairs the controller applies online)"),
         "logs": Input("clean/logs.parquet (the training rows the controller's guard is fitted on)"),
         "pi": Input("pi/controller.json (the fitted PI loop; controller pi)", optional=True),
+        "forecast": Input(
+            "forecast/model.json (the predictive guard's line model; controller NAME+guard)", optional=True
+        ),
         "summary": Input("raw/summary.json (the logs are the plant's: evaluate on it)", optional=True),
     },
     params=Params,

@@ -1,4 +1,5 @@
 import json
+import re
 import shlex
 import sys
 
@@ -41,6 +42,11 @@ PI_POLICY_ALGO = "ddpg" if "ddpg" in ALGOS else ALGOS[0]
 # The controllers the evaluation compares, one rollouts job each. The job of the agent that trains
 # longest (TD3) is the one on the critical path; the others run beside its training.
 EVAL_CONTROLLERS = ["operator", "pi", *ALGOS, *OFFLINE_ALGOS]
+# Controllers also run inside the predictive guard (NAME+guard), on the plant only.
+GUARDED = [
+    f"{c}+guard" for c in config["evaluate"]["guarded"] if USE_PLANT and c in EVAL_CONTROLLERS[1:]
+]
+EVAL_CONTROLLERS += GUARDED
 LAST_AGENT = "td3" if "td3" in ALGOS else ALGOS[-1]
 # Its rollouts job runs alone after the training (Snakemake gives it fewer on fewer cores).
 LAST_EVAL_THREADS = max(config["evaluate"]["threads"], 2)

@@ -15,8 +15,14 @@ def world_inputs():
     }
 
 
+def base_controller(controller):
+    """The controller inside the predictive guard: ``td3+guard`` → ``td3``."""
+    return controller.removesuffix("+guard")
+
+
 def controller_policies(controller):
     """The policy files of one controller (every seed of an algorithm); none for operator and PI."""
+    controller = base_controller(controller)
     if controller in ALGOS:
         return expand(out("agents/{c}/seed{seed}/policy.pt"), c=controller, seed=SEEDS)
     if controller in OFFLINE_ALGOS:
@@ -43,8 +49,10 @@ def rollouts_inputs(wildcards):
     policies = controller_policies(wildcards.controller)
     if policies:
         inputs["policies"] = policies
-    if wildcards.controller == "pi":
+    if base_controller(wildcards.controller) == "pi":
         inputs["pi"] = out("pi/controller.json")
+    if wildcards.controller in GUARDED:
+        inputs["forecast"] = out("forecast/model.json")
     if USE_PLANT:
         inputs["summary"] = out("raw/summary.json")
     return inputs
@@ -74,6 +82,29 @@ rule pi:
         "{params.py} -m pplc pi {params.cli} 2> {log}"
 
 
+rule forecast:
+    input:
+        logs=out("clean/logs.parquet"),
+        channels=out("clean/channels.csv"),
+        reward=out("reward/spec.json"),
+    output:
+        model=out("forecast/model.json"),
+        metrics=out("forecast/metrics.json"),
+    log:
+        out("logs/forecast.log"),
+    benchmark:
+        out("benchmarks/forecast.tsv")
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    params:
+        py=PY,
+        cli=stage_args("forecast", "forecast"),
+    shell:
+        "{params.py} -m pplc forecast {params.cli} 2> {log}"
+
+
 rule evaluate_rollouts:
     input:
         unpack(rollouts_inputs),
@@ -84,7 +115,7 @@ rule evaluate_rollouts:
     benchmark:
         out("benchmarks/evaluate_rollouts_{controller}.tsv")
     wildcard_constraints:
-        controller="|".join(EVAL_CONTROLLERS),
+        controller="|".join(re.escape(c) for c in EVAL_CONTROLLERS),
     # The last agent's job is on the critical path: it goes first, and with nothing else left to
     # run it forks its plant rollouts over LAST_EVAL_THREADS cores. The others run on the core the
     # shorter training jobs leave free, so each takes evaluate.threads (1) cores.
