@@ -6,7 +6,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pplc.evaluate.trajectory import Trajectory, episodes, interval, measure
+from pplc.evaluate.trajectory import (
+    Trajectory,
+    episodes,
+    interval,
+    measure,
+    seeds_interval,
+    worse_when_higher,
+)
 from pplc.evaluate.validity import validity_table
 from pplc.reward.spec import RewardSpec
 
@@ -89,6 +96,54 @@ def test_interval_is_a_seeded_bootstrap_inside_the_data_and_ignores_non_finite()
     assert np.isnan(interval([np.nan])[0]) and interval([5.0])[1:3] == (5.0, 5.0)
 
 
+def _seed_values(levels, starts=20, spread=0.5):
+    """One row of skewed values per seed, the same shape of starts scaled to each seed's level."""
+    shape = np.random.default_rng(3).exponential(1.0, starts)
+    return [level * (1 - spread + spread * shape / shape.mean()) for level in levels]
+
+
+def _width(mean_lo_hi_n) -> float:
+    return mean_lo_hi_n[2] - mean_lo_hi_n[1]
+
+
+def test_seeds_interval_carries_the_spread_between_seeds_and_matches_the_flat_one_when_they_agree():
+    """TD3's three seeds on the plant hour (35, 670, 2,509 s): the (seed, start) pairs as independent
+    draws give a narrow interval around a mean no seed has; drawing the seeds first does not."""
+    disagree = _seed_values([35.0, 670.0, 2509.0])
+    flat, nested = interval(np.concatenate(disagree)), seeds_interval(disagree)
+    assert nested[0] == pytest.approx(flat[0]) and nested[3] == flat[3] == 60
+    assert _width(nested) > 2 * _width(flat)
+    assert nested[1] < 670.0 < flat[1] and flat[2] < 2000.0 < nested[2]  # flat excludes seed 1 and 2
+    agree = [
+        values + np.random.default_rng(i).normal(0, 1, 20)
+        for i, values in enumerate(_seed_values([700.0] * 3))
+    ]
+    flat, nested = interval(np.concatenate(agree)), seeds_interval(agree)
+    assert _width(nested) == pytest.approx(_width(flat), rel=0.25)
+    assert seeds_interval(disagree) == seeds_interval([list(v) for v in disagree])  # seeded
+    assert seeds_interval(disagree, resamples=500) != seeds_interval(disagree)
+
+
+def test_seeds_interval_of_one_seed_is_the_plain_bootstrap_and_ignores_non_finite():
+    values = _seed_values([100.0])[0]
+    with_nan = np.r_[values, np.nan]
+    assert seeds_interval([values]) == interval(values)
+    assert seeds_interval([with_nan, [np.nan, np.inf]]) == interval(values)  # a seed without a value is out
+    assert seeds_interval([[5.0]]) == (5.0, 5.0, 5.0, 1)
+    mean, lo, hi, n = seeds_interval([[]])
+    assert n == 0 and np.isnan([mean, lo, hi]).all()
+    mean, lo, hi, n = seeds_interval([[1.0, np.nan, 3.0], [10.0, 20.0]])  # a NaN is out within its seed
+    assert n == 4 and mean == pytest.approx(8.5) and 1.0 <= lo < mean < hi <= 20.0
+
+
+def test_worse_is_more_safety_trouble_or_less_production():
+    assert worse_when_higher("violation_s_any") and worse_when_higher("alarm_episodes_vacuum")
+    assert worse_when_higher("blockages")
+    assert worse_when_higher("production_m3_h") is False and worse_when_higher("reward") is False
+    assert worse_when_higher("production_per_swing_h_m3_h") is False
+    assert worse_when_higher("mean_setpoint_m_min") is None and worse_when_higher("swinging_share") is None
+
+
 def test_validity_table_leaves_out_forced_stops_and_scores_sign_and_ratio():
     plant = np.array([[1.0, 2.0], [2.0, -1.0], [3.0, 1.0], [9.0, 9.0]])
     learned = np.array([[0.5, 1.0], [1.0, 1.0], [1.5, 1.0], [-9.0, -9.0]])
@@ -152,8 +207,42 @@ def test_summary_pools_seeds_and_keeps_each(monkeypatch):
     prod = s[(s["metric"] == "production_m3_h") & (s["horizon_s"] == 10)].set_index("seed")
     assert prod.loc[-1, "n"] == 6 and prod.loc[-1, "mean"] == pytest.approx(901.0)
     assert prod.loc[0, "mean"] == pytest.approx(801.0) and prod.loc[1, "n"] == 3
+    flat = interval([800.0, 801.0, 802.0, 1000.0, 1001.0, 1002.0])
+    assert prod.loc[-1, "lo"] < flat[1] and prod.loc[-1, "hi"] > flat[2]  # the seeds, then their starts
+    assert prod.loc[-1, "lo"] == pytest.approx(801.0, abs=1) and prod.loc[-1, "hi"] == pytest.approx(
+        1001.0, abs=1
+    )
     assert set(s["horizon_s"]) == {5, 10}
     assert isinstance(s, pd.DataFrame)
+
+
+def test_summary_names_the_worst_seed_on_a_learned_controllers_pooled_rows():
+    """The most seconds beyond a threshold for a violation metric, the least production for production."""
+    from pplc.evaluate.stage import summarise
+
+    spec = _spec()
+    trajs = []
+    # seed 0 produces least, seed 2 violates most (the cutter current beyond its threshold for 2 s of 10)
+    for seed, level, over in ((0, 700.0, 0), (1, 900.0, 1), (2, 800.0, 2)):
+        for start in range(3):
+            h = np.tile([1.2, 100.0, 150.0, 40.0, 5.0], (10, 1))
+            h[:over, 1] = 165.0
+            tr = _traj(production_m3_h=np.full(10, level + start), h=h)
+            tr.meta = {"controller": "td3", "seed": seed, "env": "plant", "start": start}
+            trajs.append(tr)
+    operator = _traj()
+    operator.meta = {"controller": "operator", "seed": -1, "env": "plant", "start": 0}
+    s = summarise([operator, *trajs], spec, {"plant": [10]})
+    pooled = s[(s["controller"] == "td3") & (s["seed"] == -1)].set_index("metric")
+    assert pooled.loc["production_m3_h", "worst_seed"] == 0
+    assert pooled.loc["production_m3_h", "worst"] == pytest.approx(701.0)
+    assert pooled.loc["violation_s_any", "worst_seed"] == 2 and pooled.loc["violation_s_any", "worst"] == 2.0
+    assert pooled.loc["violation_s_cutter_current", "worst_seed"] == 2
+    assert pd.isna(pooled.loc["mean_setpoint_m_min", "worst_seed"])  # no direction: no worst
+    assert pooled.loc["blockages", "worst_seed"] == 0  # a tie: the lowest seed
+    others = s[(s["controller"] == "operator") | (s["seed"] >= 0)]
+    assert others["worst_seed"].isna().all() and others["worst"].isna().all()
+    assert list(s.columns[-2:]) == ["worst_seed", "worst"] and s["worst_seed"].dtype == "Int64"
 
 
 def test_plant_replay_restores_the_log_state_and_every_controller_meets_the_same_plant():

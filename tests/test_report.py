@@ -68,7 +68,7 @@ def _metrics(r2, mae, rmse, evs) -> dict:
     return {"r2": r2, "mae": mae, "rmse": rmse, "evs": evs}
 
 
-def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
+def fake_run(root: Path, plant: bool = True, seed_label="-1", worst: bool = True) -> Path:
     """Every file the report reads, in the shape its stage writes it; numbers the tests check."""
     _json(
         root / "screen/selected.json",
@@ -133,7 +133,7 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
                          "fixed_starts_violation_steps": 40.0, "operator_fixed_starts_return": -19.5,
                          "operator_fixed_starts_violation_steps": 111.9})  # fmt: skip
     pd.DataFrame(rows).to_csv(root / "agents/summary.csv", index=False)
-    fake_eval(root / "eval", plant, seed_label)
+    fake_eval(root / "eval", plant, seed_label, worst)
     (root / "benchmarks").mkdir()
     for job, s in (("screen", 70.5), ("sdae", 46.25), ("agent_td3", 1351.0)):
         (root / "benchmarks" / f"{job}.tsv").write_text(f"s\th:m:s\tmax_rss\n{s}\t0:00:00\t100\n")
@@ -144,8 +144,12 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1") -> Path:
     return root
 
 
-def fake_eval(folder: Path, plant: bool = True, seed_label="-1") -> None:
-    """``eval/summary.csv`` and ``eval/validity.csv`` in the evaluate stage's contract."""
+def fake_eval(folder: Path, plant: bool = True, seed_label="-1", worst: bool = True) -> None:
+    """``eval/summary.csv`` and ``eval/validity.csv`` in the evaluate stage's contract.
+
+    ``worst``: a learned controller's pooled rows name seed 1 as the worst, 0.3 from the pooled mean
+    (``False``: a summary written before the worst seed was).
+    """
     folder.mkdir(parents=True, exist_ok=True)
     rows = []
     for e, env in enumerate(("learned", "plant") if plant else ("learned",)):
@@ -155,9 +159,15 @@ def fake_eval(folder: Path, plant: bool = True, seed_label="-1") -> None:
                     for m, metric in enumerate(METRICS):
                         mean = 100 * e + 10 * h + c + m / 10 + (0 if seed == -1 else 0.05)
                         label = seed_label if seed == -1 else seed
-                        rows.append((ctrl, label, env, horizon, metric, mean, mean - 0.5, mean + 0.5, 20))
+                        has_worst = seed == -1 and len(seeds) > 1
+                        bad = (1, mean + 0.3) if has_worst else (pd.NA, np.nan)
+                        rows.append(
+                            (ctrl, label, env, horizon, metric, mean, mean - 0.5, mean + 0.5, 20, *bad)
+                        )
     columns = ["controller", "seed", "env", "horizon_s", "metric", "mean", "lo", "hi", "n"]
-    pd.DataFrame(rows, columns=columns).to_csv(folder / "summary.csv", index=False)
+    columns += ["worst_seed", "worst"]
+    summary = pd.DataFrame(rows, columns=columns).astype({"worst_seed": "Int64"})
+    summary.drop(columns=[] if worst else ["worst_seed", "worst"]).to_csv(folder / "summary.csv", index=False)
     if plant:
         v = [("learned_vs_plant", f, hs, ch, 0.1, 0.2, 0.85, 0.6, 2.0, 19)
              for f in (1.3, 0.7) for hs in (300, 60, 120) for ch in ("density", "vacuum")]  # fmt: skip
@@ -196,12 +206,20 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
     for env, horizon in (("learned", 500), ("learned", 3600), ("plant", 500), ("plant", 3600)):
         assert f"### {env}, {horizon} s" in headline
     plant_long = headline[headline.index("### plant, 3600 s") :]
-    # td3 is controller 3, production metric 1: 100 + 10 + 3 + 0.1 (pooled row, not a seed's 113.15)
-    assert "| td3 | 113.1 [112.6, 113.6] | 113.2 [112.7, 113.7] | 113 [112.5, 113.5] |" in plant_long
+    # td3 is controller 3, production metric 1: 100 + 10 + 3 + 0.1 (pooled row, not a seed's 113.15),
+    # and on the plant its worst seed's mean beside it
+    td3 = "| td3 | 113.1 [112.6, 113.6]; worst seed 113.4 | 113.2 [112.7, 113.7]; worst seed 113.5 | "
+    assert td3 + "113 [112.5, 113.5]; worst seed 113.3 |" in plant_long
+    assert "| operator | 110.1 [109.6, 110.6] |" in plant_long  # no seeds: no worst seed
+    assert "; worst seed" not in headline[: headline.index("### plant")]  # the learned env: the pooled figure
+    assert "| 112.4 [111.9, 112.9]; worst seed 112.7 |" in md  # the full summary too: ddpg's blockages
     assert plant_long.index("| operator |") < plant_long.index("| pi |") < plant_long.index("| ddpg |")
     csv = pd.read_csv(out / "headline.csv")
     assert set(csv["metric"]) == {"production_m3_h", "violation_s_any", "concentration_pct"}
     assert len(csv) == 2 * 2 * 4 * 3  # env x horizon x controller x metric, pooled rows only
+    assert csv.groupby("controller")["worst_seed"].max().fillna(-1).to_dict() == {
+        "ddpg": 1, "operator": -1, "pi": -1, "td3": 1
+    }  # fmt: skip
     assert "| blockages | 0.4 [-0.1, 0.9] |" in md  # the full summary: every metric
     # validity, sorted by factor and hold
     validity = pd.read_csv(out / "validity.csv")
@@ -245,12 +263,13 @@ def test_report_tables_are_the_run_files_numbers(tmp_path):
 
 
 def test_report_of_own_logs_has_no_plant(tmp_path):
-    """A user's logs: only the learned env, no validity; a pooled row spelled ``all`` is pooled too."""
-    root = fake_run(tmp_path / "results", plant=False, seed_label="all")
+    """A user's logs: only the learned env, no validity; a pooled row spelled ``all`` is pooled too, and
+    a summary without the worst seed's columns is read."""
+    root = fake_run(tmp_path / "results", plant=False, seed_label="all", worst=False)
     res = run_report(root, plant=False)
     assert res.returncode == 0, res.stderr
     md = (root / "report" / "report.md").read_text()
-    assert "### learned, 500 s" in md and "### plant" not in md
+    assert "### learned, 500 s" in md and "### plant" not in md and "; worst seed" not in md
     assert "Not evaluated: the logs are not the embedded dredger's" in md
     assert len(pd.read_csv(root / "report" / "headline.csv")) == 2 * 4 * 3
     assert pd.read_csv(root / "report" / "validity.csv").empty

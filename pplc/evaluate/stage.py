@@ -12,11 +12,19 @@ three kinds of job:
 - ``evaluate`` (this module): merges the controllers' rollouts into the
   comparison.
 
-This stage writes ``summary.csv`` (long: controller, seed (−1: pooled or
-none), env, horizon_s, metric, mean, lo, hi, n; the interval is a 95 %
-bootstrap over starts, and over starts × seeds for the pooled rows),
-``rollouts.parquet`` (every second of every rollout, float32) and the figures
-``fig13_learned.png``, ``fig13_plant.png`` and ``production_violations.png``.
+This stage writes ``summary.csv``, ``rollouts.parquet`` (every second of
+every rollout, float32) and the figures ``fig13_learned.png``,
+``fig13_plant.png`` and ``production_violations.png``. ``summary.csv`` is
+long: controller, seed (−1: pooled or none), env, horizon_s, metric, mean,
+lo, hi, n, worst_seed, worst. ``lo``–``hi`` is a 95 % percentile bootstrap
+of the mean: over starts for one seed's row and for a controller without
+seeds; for an algorithm's pooled row, hierarchical (the seeds with
+replacement, then each drawn seed's starts:
+:func:`~pplc.evaluate.trajectory.seeds_interval`), so that it carries the
+spread between seeds, which a bootstrap over (seed, start) pairs hides. The
+pooled row also names the worst seed and that seed's mean (``worst_seed``,
+``worst``; worse as :func:`~pplc.evaluate.trajectory.worse_when_higher`
+says), blank for a metric without a direction and on every other row.
 See ``docs/evaluation.md``.
 """
 
@@ -29,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.evaluate.trajectory import ARRAYS, interval, measure
+from pplc.evaluate.trajectory import ARRAYS, interval, measure, seeds_interval, worse_when_higher
 from pplc.io import UserInputError, save_figure, write_csv, write_parquet
 from pplc.params import param, section
 from pplc.plant.params import PlantParams
@@ -83,8 +91,37 @@ class Params:
     )
 
 
+#: The columns of ``summary.csv``: the long format, then the worst seed on a learned controller's pooled rows.
+SUMMARY_COLUMNS = ["controller", "seed", "env", "horizon_s", "metric", "mean", "lo", "hi", "n",
+                   "worst_seed", "worst"]  # fmt: skip
+
+
 def summarise(trajectories, spec, horizons: dict[str, list[int]]) -> pd.DataFrame:
-    """Per controller × seed × env × horizon × metric: mean and 95 % interval over starts (long)."""
+    """Per controller × seed × env × horizon × metric: mean, 95 % interval, worst seed (long; see above)."""
+    runs = _per_run(trajectories, spec, horizons)
+    metrics = [c for c in runs.columns if c not in ("controller", "seed", "env", "start", "horizon_s")]
+    rows = []
+    for (ctrl, env, hz), g in runs.groupby(["controller", "env", "horizon_s"], sort=False):
+        parts = {s: g[g["seed"] == s] for s in sorted(s for s in g["seed"].unique() if s >= 0)}
+        pooled, per_seed = [], []
+        for metric in metrics:
+            key = {"controller": ctrl, "env": env, "horizon_s": hz, "metric": metric}
+            own = {s: interval(part[metric]) for s, part in parts.items()}
+            per_seed += [_row(key, s, own[s]) for s in parts]
+            if parts:
+                mean_lo_hi_n = seeds_interval([part[metric] for part in parts.values()])
+                worst = _worst_seed({s: v[0] for s, v in own.items()}, metric)
+                pooled.append({**_row(key, -1, mean_lo_hi_n), **worst})
+            else:
+                pooled.append(_row(key, -1, interval(g[metric])))
+        rows += pooled + sorted(per_seed, key=lambda r: r["seed"])  # stable: metrics in order per seed
+    out = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+    out["worst_seed"] = out["worst_seed"].astype("Int64")  # blank where there is none, not 0.0
+    return out
+
+
+def _per_run(trajectories, spec, horizons) -> pd.DataFrame:
+    """One row per rollout and horizon: its key and every metric of :func:`measure`."""
     per_run = []
     for tr in trajectories:
         for hz in horizons[tr.meta["env"]]:
@@ -92,23 +129,23 @@ def summarise(trajectories, spec, horizons: dict[str, list[int]]) -> pd.DataFram
             per_run.append(
                 {**{k: tr.meta[k] for k in ("controller", "seed", "env", "start")}, "horizon_s": hz, **m}
             )
-    runs = pd.DataFrame(per_run)
-    metrics = [c for c in runs.columns if c not in ("controller", "seed", "env", "start", "horizon_s")]
-    rows = []
-    keys = ["controller", "env", "horizon_s"]
-    for (ctrl, env, hz), g in runs.groupby(keys, sort=False):
-        groups = [(-1, g)]
-        seeds = sorted(s for s in g["seed"].unique() if s >= 0)
-        if seeds:
-            groups += [(s, g[g["seed"] == s]) for s in seeds]
-        for seed, part in groups:
-            for metric in metrics:
-                mean, lo, hi, n = interval(part[metric])
-                rows.append(
-                    {"controller": ctrl, "seed": seed, "env": env, "horizon_s": hz, "metric": metric,
-                     "mean": mean, "lo": lo, "hi": hi, "n": n}
-                )  # fmt: skip
-    return pd.DataFrame(rows)
+    return pd.DataFrame(per_run)
+
+
+def _row(key: dict, seed: int, mean_lo_hi_n) -> dict:
+    mean, lo, hi, n = mean_lo_hi_n
+    return {**key, "seed": seed, "mean": mean, "lo": lo, "hi": hi, "n": n}
+
+
+def _worst_seed(means: dict[int, float], metric: str) -> dict:
+    """The seed whose mean is worst for ``metric`` (the lowest seed of a tie); none for a metric without a
+    direction or when no seed has a mean."""
+    higher = worse_when_higher(metric)
+    finite = {s: m for s, m in means.items() if np.isfinite(m)}
+    if higher is None or not finite:
+        return {}
+    seed = (max if higher else min)(finite, key=finite.get)
+    return {"worst_seed": seed, "worst": finite[seed]}
 
 
 def rollouts_frame(trajectories, concerns, dtype=np.float32) -> pd.DataFrame:

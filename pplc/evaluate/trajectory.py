@@ -109,6 +109,26 @@ def measure(traj: Trajectory, spec) -> dict[str, float]:
     return out
 
 
+#: Metrics where a seed with a higher mean is worse (prefixes), and where a lower one is.
+_HIGHER_IS_WORSE = ("violation_", "alarm_", "blockages")
+_LOWER_IS_WORSE = ("production_", "insitu_production_", "concentration_pct", "share_at_goal", "reward")
+
+
+def worse_when_higher(metric: str) -> bool | None:
+    """Whether a higher mean of ``metric`` is worse (True), a lower one (False), or neither (None).
+
+    Safety (violations, alarms, blockages) is worse the more there is; what
+    the dredge produces, the concentration, the time at the goal and the
+    reward are worse the less. The rest (the setpoint, the swinging and
+    forced-stop shares) describe a run without ranking it.
+    """
+    if metric.startswith(_HIGHER_IS_WORSE):
+        return True
+    if metric.startswith(_LOWER_IS_WORSE):
+        return False
+    return None
+
+
 def interval(values, level: float = 0.95, resamples: int = 2000) -> tuple[float, float, float, int]:
     """Mean and the percentile-bootstrap interval of the mean at ``level`` over finite ``values``.
 
@@ -116,15 +136,60 @@ def interval(values, level: float = 0.95, resamples: int = 2000) -> tuple[float,
     and skewed (most starts at 0), and a t interval would reach below zero.
     Seeded, so the same values always give the same interval. NaN when none.
     """
-    v = np.asarray(values, dtype=float)
-    v = v[np.isfinite(v)]
+    v = _finite(values)
     n = len(v)
-    if n == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    mean = float(v.mean())
-    if n == 1:
-        return mean, mean, mean, 1
+    if n < 2:
+        return _degenerate(v)
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     means = v[rng.integers(0, n, size=(resamples, n))].mean(axis=1)
+    return float(v.mean()), *_percentiles(means, level), n
+
+
+def seeds_interval(per_seed, level: float = 0.95, resamples: int = 2000) -> tuple[float, float, float, int]:
+    """Like :func:`interval`, pooled over seeds: a hierarchical bootstrap, seeds then starts.
+
+    ``per_seed`` holds one sequence of values per seed (its starts). The seeds
+    of one study can disagree by orders of magnitude, and the seed is what a
+    new training run draws anew; resampling the (seed, start) pairs as if
+    independent would count 3 seeds × 20 starts as 60 draws and hide that
+    spread. So each resample draws the seeds with replacement and then, for
+    each drawn seed, its starts with replacement (independently per draw),
+    and takes the mean of all it drew. With few seeds the seed level has few
+    distinct draws (3 seeds: 10), so read the worst seed beside it.
+
+    The mean is over every finite value, as in :func:`interval`; non-finite
+    values are left out within their seed, and a seed without any is left
+    out. One seed left: exactly :func:`interval` over its values.
+    """
+    seeds = [v for v in map(_finite, per_seed) if len(v)]
+    if len(seeds) < 2:
+        return interval(seeds[0] if seeds else [], level, resamples)
+    counts = np.array([len(v) for v in seeds])
+    packed = np.zeros((len(seeds), counts.max()))
+    for i, v in enumerate(seeds):
+        packed[i, : len(v)] = v
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    drawn = rng.integers(0, len(seeds), size=(resamples, len(seeds)))  # the seeds of each resample
+    n_drawn = counts[drawn][..., None]
+    starts = rng.integers(0, n_drawn, size=(*drawn.shape, counts.max()))  # each drawn seed's starts
+    used = np.arange(counts.max()) < n_drawn  # a seed with fewer finite starts draws fewer
+    sums = np.where(used, packed[drawn[..., None], starts], 0.0).sum(axis=(1, 2))
+    means = sums / n_drawn.sum(axis=(1, 2))
+    pooled = np.concatenate(seeds)
+    return float(pooled.mean()), *_percentiles(means, level), len(pooled)
+
+
+def _finite(values) -> np.ndarray:
+    v = np.asarray(values, dtype=float).ravel()
+    return v[np.isfinite(v)]
+
+
+def _degenerate(v: np.ndarray) -> tuple[float, float, float, int]:
+    """No value: NaN; one: the value itself, with no spread to resample."""
+    mean = float(v[0]) if len(v) else float("nan")
+    return mean, mean, mean, len(v)
+
+
+def _percentiles(means: np.ndarray, level: float) -> tuple[float, float]:
     lo, hi = np.quantile(means, [0.5 - level / 2, 0.5 + level / 2])
-    return mean, float(lo), float(hi), n
+    return float(lo), float(hi)

@@ -5,16 +5,20 @@ format (controller, seed, env, horizon_s, metric, mean, lo, hi, n; ``seed``
 -1, or ``all``, is a controller's pooled row over starts and seeds) and
 ``eval/validity.csv`` (learned against plant response per factor, hold and
 channel). Only pooled rows are reported: a controller's per-seed rows are in
-``summary.csv`` for whoever wants them.
+``summary.csv`` for whoever wants them. A learned controller's pooled row
+may carry its worst seed's mean (``worst_seed``, ``worst``; older summaries
+lack them); on the plant it is shown beside the pooled figure, since the
+seeds of one study can disagree by orders of magnitude.
 """
 
 from __future__ import annotations
 
 import pandas as pd
 
-from pplc.report.markdown import interval
+from pplc.report.markdown import fmt, interval
 
 SUMMARY_COLUMNS = ("controller", "seed", "env", "horizon_s", "metric", "mean", "lo", "hi", "n")
+WORST_COLUMNS = ("worst_seed", "worst")  # optional: the pooled row's worst seed and its mean
 VALIDITY_COLUMNS = (
     "env_pair",
     "factor",
@@ -61,6 +65,8 @@ def read_summary(path) -> pd.DataFrame:
     seed = df["seed"].astype(str).str.strip()
     pooled = df[seed.isin(["-1", "all"])].copy()
     pooled["horizon_s"] = pooled["horizon_s"].astype(int)
+    if "worst_seed" in pooled.columns:  # read back as float where some rows have none
+        pooled["worst_seed"] = pooled["worst_seed"].astype("Int64")
     order = {c: i for i, c in enumerate(FIRST)}
     seen = list(dict.fromkeys(pooled["controller"]))
     rank = {c: order.get(c, len(FIRST) + seen.index(c)) for c in seen}
@@ -80,27 +86,38 @@ def groups(pooled: pd.DataFrame):
 def headline_csv(pooled: pd.DataFrame) -> pd.DataFrame:
     """The headline's numbers, long format with full precision (``report/headline.csv``)."""
     rows = pooled[pooled["metric"].isin(list(HEADLINE))]
-    return rows[["env", "horizon_s", "controller", "metric", "mean", "lo", "hi", "n"]].reset_index(drop=True)
+    columns = ["env", "horizon_s", "controller", "metric", "mean", "lo", "hi", "n"]
+    columns += [c for c in WORST_COLUMNS if c in rows.columns]
+    return rows[columns].reset_index(drop=True)
 
 
-def wide(rows: pd.DataFrame, metrics: dict[str, str] | None = None) -> pd.DataFrame:
-    """controller × metric of one setting, each cell ``mean [lo, hi]``; a metric not evaluated is left out."""
+def wide(rows: pd.DataFrame, metrics: dict[str, str] | None = None, worst: bool = False) -> pd.DataFrame:
+    """controller × metric of one setting, each cell ``mean [lo, hi]``; a metric not evaluated is left out.
+
+    ``worst``: where a row names its worst seed, the cell ends ``; worst seed <its mean>``.
+    """
     if metrics is None:
         metrics = {m: m for m in dict.fromkeys(rows["metric"])}
     controllers = list(dict.fromkeys(rows["controller"]))
     out = pd.DataFrame({"controller": controllers})
     for metric, label in metrics.items():
-        cells = {
-            r.controller: interval(r.mean, r.lo, r.hi) for r in rows[rows["metric"] == metric].itertuples()
-        }
+        cells = {r.controller: _cell(r, worst) for r in rows[rows["metric"] == metric].itertuples()}
         if cells:
             out[label] = [cells.get(c, "–") for c in controllers]
     return out
 
 
-def long_by_metric(rows: pd.DataFrame) -> pd.DataFrame:
+def _cell(row, worst: bool) -> str:
+    cell = interval(row.mean, row.lo, row.hi)
+    value = getattr(row, "worst", None)
+    if worst and value is not None and pd.notna(value):
+        cell += f"; worst seed {fmt(value)}"
+    return cell
+
+
+def long_by_metric(rows: pd.DataFrame, worst: bool = False) -> pd.DataFrame:
     """metric × controller of one setting: every metric the evaluation wrote, as rows."""
-    t = wide(rows).set_index("controller").T
+    t = wide(rows, worst=worst).set_index("controller").T
     return t.rename_axis("metric").reset_index()
 
 

@@ -87,17 +87,19 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     data["headline"] = evaluation.headline_csv(pooled)
     md.append("## Headline: the controllers in the learned dredger and in the plant\n")
     md.append(
-        "From `eval/summary.csv`: mean over starts and seeds with its 95 % interval `[lo, hi]`; "
-        "production in m³/h, violation seconds beyond any safety threshold, slurry concentration in %.\n"
+        "From `eval/summary.csv`: mean over starts and seeds with its 95 % interval `[lo, hi]` (for a "
+        "learned controller a bootstrap over seeds, then starts within each seed) and, on the plant, "
+        "the mean of its worst seed (the most violations, the least production); production in m³/h, "
+        "violation seconds beyond any safety threshold, slurry concentration in %.\n"
     )
     for env, horizon, rows in evaluation.groups(pooled):
         md.append(f"### {env}, {horizon} s\n")
-        md.append(table(evaluation.wide(rows, evaluation.HEADLINE)))
+        md.append(table(evaluation.wide(rows, evaluation.HEADLINE, worst=env == "plant")))
     md.append(_figures(figures, outdir, "headline"))
     md.append("### Evaluation summary, every metric\n")
     for env, horizon, rows in evaluation.groups(pooled):
         md.append(f"#### {env}, {horizon} s\n")
-        md.append(table(evaluation.long_by_metric(rows)))
+        md.append(table(evaluation.long_by_metric(rows, worst=env == "plant")))
 
     md.append("## Validity: does the learned dredger respond like the plant?\n")
     if not inputs.get("validity"):  # a user's own logs: no plant to step
