@@ -287,3 +287,171 @@ def test_a_held_out_part_without_a_transition_is_reported_not_a_crash(tmp_path):
     assert base["test"]["reward_mean_per_step"] is None
     assert any("held out: n/a per step" in line for line in lines)
     assert "operator_reward_per_step_test" not in res.metrics
+
+
+# --------------------------------------------------------------------------- the holdable goal
+VELOCITY = SAFETY["velocity"]
+LINE_S = 300  # the synthetic discharge line's memory
+# a velocity alarm above the Gaussian bound: the limit binds inside the logs' concentrations
+LINE_ALARMS = {**ALARMS, VELOCITY: (5.0, np.nan)}
+
+
+def line_memory_logs(n=8000, seed=0, a=6.4, b=0.08, noise_m_s=0.03, relation="falling") -> pd.DataFrame:
+    """:func:`dredger_logs` whose velocity is ``a − b`` × the trailing 300-s mean Cv + noise.
+
+    ``relation="none"``: the velocity is noise about ``a − 15 b``, whatever the
+    concentration; ``"rising"``: it rises with the trailing mean instead.
+    """
+    df = dredger_logs(n=n, seed=seed)
+    rng = np.random.default_rng(seed + 100)
+    line_cv_pct = df.groupby("segment")[TARGET].transform(lambda s: s.rolling(LINE_S, min_periods=1).mean())
+    sign = {"falling": -1.0, "rising": 1.0, "none": 0.0}[relation]
+    df[VELOCITY] = a - 15 * b + sign * b * (line_cv_pct - 15) + rng.normal(0, noise_m_s, n)
+    return df
+
+
+def trailing_by_hand(train: pd.DataFrame, window_s: int) -> np.ndarray:
+    return train.groupby("run")[TARGET].transform(lambda s: s.rolling(window_s).mean()).to_numpy()
+
+
+@pytest.fixture(scope="module")
+def holdable(tmp_path_factory):
+    root = tmp_path_factory.mktemp("holdable")
+    inputs = write_clean_dir(root, line_memory_logs(), alarms=LINE_ALARMS)
+    lines = []
+    res = run_reward(inputs, None, root / "reward", {"goal": "holdable"}, log=lines.append)
+    return root, inputs, RewardSpec.load(root / "reward" / "spec.json"), res, lines
+
+
+def test_trailing_mean_stays_within_one_run():
+    from pplc.reward.goal import trailing_mean
+
+    x = np.arange(10, dtype=float)
+    run = np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1])
+    m = trailing_mean(x, run, 3)
+    np.testing.assert_array_equal(np.isnan(m), [1, 1, 0, 0, 0, 1, 1, 0, 0, 0])
+    np.testing.assert_allclose(m[[2, 3, 4, 7, 8, 9]], [1, 2, 3, 6, 7, 8])
+    x[3] = np.nan  # a window holding a NaN has no mean
+    assert np.isnan(trailing_mean(x, run, 3)[[3, 4]]).all() and trailing_mean(x, run, 3)[2] == 1
+
+
+def test_the_line_memory_is_the_window_that_explains_the_velocity(holdable, tmp_path):
+    root, inputs, spec, _, _ = holdable
+    method = spec.meta["goal_method"]
+    assert method["method"] == "holdable" and method["rows_from"] == "holdable"
+    # among the default windows, the two neighbours of 300 s; every window's score is recorded
+    assert method["window_s"] in (240, 360)
+    scores = {s["window_s"]: s["r2"] for s in method["window_scores"]}
+    assert list(scores) == [30, 60, 120, 240, 360, 480, 600, 900]
+    assert scores[method["window_s"]] == max(scores.values())
+    run_reward(inputs, None, tmp_path, {"goal": "holdable", "goal_windows_s": [60, 240, 300, 360, 600]})
+    assert RewardSpec.load(tmp_path / "spec.json").meta["goal_method"]["window_s"] == LINE_S
+
+
+def test_the_holdable_concentration_is_the_hand_computed_one(holdable):
+    root, _, spec, _, _ = holdable
+    method = spec.meta["goal_method"]
+    train = pd.read_parquet(root / "clean" / "logs.parquet").query("split == 'train'")
+    cv_line = trailing_by_hand(train, method["window_s"])
+    ok = np.isfinite(cv_line)
+    v = train[VELOCITY].to_numpy()
+    slope, intercept = np.polyfit(cv_line[ok], v[ok], 1)
+    margin = -np.quantile(v[ok] - (intercept + slope * cv_line[ok]), 0.1)
+    threshold = spec.threshold[4]
+    assert threshold == 5.0  # the alarm binds
+    fit = method["fit"]
+    assert fit["slope"] == pytest.approx(slope) and fit["intercept"] == pytest.approx(intercept)
+    assert fit["margin_m_s"] == pytest.approx(margin)
+    assert method["holdable_cv_pct"] == pytest.approx((threshold + margin - intercept) / slope)
+    # and near the truth: 6.4 − 0.08 cv ≥ 5 + 1.28 × 0.03 (the window found is 60 s off the line's)
+    assert method["holdable_cv_pct"] == pytest.approx((6.4 - 5.0 - 1.2816 * 0.03) / 0.08, abs=0.5)
+
+
+def test_the_holdable_goal_keeps_the_velocity_above_threshold_plus_margin(holdable):
+    root, inputs, spec, res, lines = holdable
+    method = spec.meta["goal_method"]
+    margin, cv = method["fit"]["margin_m_s"], method["holdable_cv_pct"]
+    assert spec.goal[4] >= spec.threshold[4] + margin
+    assert not spec.violations(spec.goal).any()
+    # the rows: safe, their trailing mean in a band about the holdable Cv, at least min_goal_rows
+    low, high = method["band_pct"]
+    widths = (high - low) / (2 * 0.5)  # the band: whole steps of goal_band_pct either side
+    assert low < cv < high and widths == pytest.approx(round(widths)) and widths >= 1
+    train = pd.read_parquet(root / "clean" / "logs.parquet").query("split == 'train'")
+    cv_line = trailing_by_hand(train, method["window_s"])
+    H = train[list(spec.channels)].to_numpy()
+    rows = (cv_line >= low) & (cv_line <= high) & ~spec.violations(H).any(axis=1)
+    assert rows.sum() == method["n_rows"] >= 10
+    np.testing.assert_allclose(spec.goal, np.median(H[rows], axis=0))
+    # below the source's goal, which the line cannot hold
+    source = run_reward(inputs, None, root / "source", {})
+    assert source.metrics["goal_density"] > res.metrics["goal_density"]
+    assert method["source_cv_pct"] > cv
+    # the stage says so, in its log and its metrics
+    assert any(f"line memory {method['window_s']} s" in line and "holdable" in line for line in lines)
+    assert res.metrics["goal_window_s"] == method["window_s"]
+    assert res.metrics["goal_holdable_cv_pct"] == pytest.approx(cv)
+    assert "goal_window_s" not in source.metrics
+
+
+def test_the_pi_loop_takes_the_holdable_goal(holdable):
+    from pplc.controller.pi import concentration_goal
+
+    root, _, spec, _, _ = holdable
+    method = spec.meta["goal_method"]
+    train = pd.read_parquet(root / "clean" / "logs.parquet").query("split == 'train'")
+    cv_line = trailing_by_hand(train, method["window_s"])
+    low, high = method["band_pct"]
+    safe = ~spec.violations(train[list(spec.channels)].to_numpy()).any(axis=1)
+    rows = (cv_line >= low) & (cv_line <= high) & safe
+    goal = concentration_goal(train, spec, TARGET)
+    assert goal == pytest.approx(np.median(train[TARGET].to_numpy()[rows]))
+    assert goal == pytest.approx(method["goal_cv_pct"])
+    cut = method["target_cut"]  # the source's rows would give a higher one
+    assert goal < np.median(train[TARGET].to_numpy()[safe & (train[TARGET].to_numpy() >= cut)])
+
+
+def test_the_source_goal_is_unchanged_by_the_holdable_settings(stage, tmp_path):
+    root, _, _ = stage
+    inputs = {"logs": root / "clean" / "logs.parquet", "channels": root / "clean" / "channels.csv"}
+    inputs["contributions"] = root / "som" / "contributions.csv"
+    other = {
+        "goal_windows_s": [50, 500],
+        "goal_margin_quantile": 0.4,
+        "goal_band_pct": 3.0,
+        "goal_min_r2": 0.9,
+    }
+    run_reward(inputs, None, tmp_path, {"goal": "top_quantile", **other})
+    before = json.loads((root / "reward" / "spec.json").read_text())
+    after = json.loads((tmp_path / "spec.json").read_text())
+    assert before.pop("params")["goal"] == "top_quantile"  # the stage's default is the source's
+    assert after.pop("params") != {}
+    assert after == before
+    assert list(after["goal_method"]) == [
+        "method",
+        "basis",
+        "target",
+        "quantile",
+        "target_cut",
+        "n_rows",
+        "n_safe_rows",
+        "n_train",
+        "statistic",
+    ]
+
+
+@pytest.mark.parametrize("relation, says", [("none", "no relation"), ("rising", "does not fall")])
+def test_logs_without_the_relation_fall_back_to_the_source_goal(tmp_path, relation, says):
+    inputs = write_clean_dir(tmp_path, line_memory_logs(relation=relation), alarms=LINE_ALARMS)
+    lines = []
+    res = run_reward(inputs, None, tmp_path / "holdable", {"goal": "holdable"}, log=lines.append)
+    run_reward(inputs, None, tmp_path / "source", {"goal": "top_quantile"})
+    spec = RewardSpec.load(tmp_path / "holdable" / "spec.json")
+    source = RewardSpec.load(tmp_path / "source" / "spec.json")
+    method = spec.meta["goal_method"]
+    assert method["rows_from"] == "top_quantile" and says in method["why"]
+    assert method["window_s"] in (30, 60, 120, 240, 360, 480, 600, 900) and method["holdable_cv_pct"] is None
+    assert any(line.startswith("reward: warning: holdable goal") and says in line for line in lines)
+    np.testing.assert_array_equal(spec.goal, source.goal)
+    assert method["target_cut"] == source.meta["goal_method"]["target_cut"]
+    assert "goal_holdable_cv_pct" not in res.metrics and "goal_window_s" in res.metrics

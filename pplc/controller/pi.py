@@ -8,8 +8,9 @@ motor currents, density, flow velocity) asks for less (a *min selector*).
 **The loop.** The controlled variable is the reward's target channel (the
 concentration, e.g. ``slurry_cv_pct``); its goal is the reward's goal
 expressed on that channel: the median concentration of the training rows the
-reward's goal was taken from (safe rows at or above the goal quantile,
-``reward/spec.json`` → ``goal_method``). A velocity-form PI::
+reward's goal was taken from (safe rows at or above the goal quantile, or near
+the concentration the line can hold, ``reward/spec.json`` → ``goal_method``).
+A velocity-form PI::
 
     e_k = goal - y_f,k       (y_f: the concentration through a first-order filter of filter_s)
     u_PI = u_{k-1} + Kc (e_k - e_{k-1}) + Kc dt / tau_I e_k
@@ -108,10 +109,28 @@ def simc(model: FOPDT, tau_c_s: float | None = None, filter_s: float | None = No
 
 def concentration_goal(train, spec, target: str) -> float:
     """The reward's goal on the target channel: the median of the rows the spec's goal was taken from."""
-    h = train[list(spec.channels)].to_numpy(dtype=float)
     y = train[target].to_numpy(dtype=float)
+    rows = goal_rows(train, spec, y)
+    if not rows.any():  # rows other than the reward's, none in its holdable band: the goal it recorded
+        return float(spec.meta["goal_method"]["goal_cv_pct"])
+    return float(np.median(y[rows]))
+
+
+def goal_rows(train, spec, y) -> np.ndarray:
+    """The training rows the spec's goal was taken from, found again from its ``goal_method``.
+
+    The source's: the safe rows at or above the target's cut. The holdable
+    goal's (:mod:`pplc.reward.goal`): the safe rows whose trailing mean of the
+    target over the line's memory lies in the recorded band.
+    """
+    h = train[list(spec.channels)].to_numpy(dtype=float)
     method = spec.meta.get("goal_method", {})
     safe = ~spec.violations(h).any(axis=1)
+    if method.get("method") == "holdable" and method.get("rows_from") == "holdable":
+        from pplc.reward.goal import band_rows, trailing_mean
+
+        run = train["run"].to_numpy() if "run" in train.columns else np.zeros(len(y), dtype=np.int64)
+        return band_rows(trailing_mean(y, run, method["window_s"]), safe, method)
     cut = method.get("target_cut")
     if cut is None:
         q = float(method.get("quantile", 0.9))
@@ -120,7 +139,7 @@ def concentration_goal(train, spec, target: str) -> float:
     rows = (y >= cut) if basis.startswith("too few") else (safe & (y >= cut))
     if not rows.any():
         rows = y >= cut
-    return float(np.median(y[rows]))
+    return rows
 
 
 class PIController(GuardedController):

@@ -2,6 +2,7 @@
 
 - :mod:`pplc.reward.spec` — :class:`RewardSpec` and the reward of a transition (eq. 14-19);
 - :mod:`pplc.reward.build` — the spec's constants from the training rows (goal, thresholds);
+- :mod:`pplc.reward.goal` — the holdable goal: the line's memory and the concentration it can hold;
 - :mod:`pplc.reward.baseline` — the operator's logged trajectory scored with it;
 - :mod:`pplc.reward.figures` — the operator figure;
 - :mod:`pplc.reward.stage` — the workflow stage.

@@ -4,7 +4,9 @@
   the clean channel table, confirmed (or not) by the SOM ranking;
 - eq. 14's min-max normalisation: the training rows' range;
 - the goal: the per-channel median of the safe training rows at the top of the
-  concentration (``goal_quantile``);
+  concentration (``goal_quantile``, the source's), or of those whose trailing
+  mean concentration lies near the one the discharge line can hold
+  (``goal: holdable``, :mod:`pplc.reward.goal`);
 - the safety thresholds: ``μ ± z σ`` of the training rows on the alarm side
   (:func:`gaussian_thresholds`), clamped to the alarm limits.
 
@@ -19,6 +21,7 @@ import pandas as pd
 from pplc.channels import SAFETY_CONCERNS, ChannelTable
 from pplc.io import UserInputError
 from pplc.params import as_dict
+from pplc.reward.goal import holdable_goal
 from pplc.reward.spec import CONCERN_LABELS, RewardSpec
 
 
@@ -63,6 +66,60 @@ def read_som_ranks(path) -> pd.DataFrame | None:
     return pd.read_csv(path).set_index("channel")
 
 
+def top_quantile_rows(y, safe, target: str, params, log=print) -> tuple[np.ndarray, dict]:
+    """The source's goal rows: the safe rows with the target at or above its ``goal_quantile``.
+
+    Too few safe ones (``min_goal_rows``): all rows at or above the quantile.
+    Returns the rows and their ``goal_method`` entries.
+    """
+    q = float(params.goal_quantile)
+    cut = float(np.quantile(y[safe], q)) if safe.any() else float(np.quantile(y, q))
+    rows = safe & (y >= cut)
+    basis = "safe rows with concentration at or above the quantile"
+    if rows.sum() < params.min_goal_rows:
+        cut = float(np.quantile(y, q))
+        rows = y >= cut
+        basis = "too few safe top rows: all rows with concentration at or above the quantile"
+        log(f"reward: warning: {basis}")
+    return rows, {
+        "method": "top_quantile",
+        "basis": basis,
+        "target": target,
+        "quantile": q,
+        "target_cut": cut,
+    }
+
+
+def holdable_rows(
+    train: pd.DataFrame, y, velocity_m_s, threshold_m_s, safe, source_rows, source: dict, params, log=print
+) -> tuple[np.ndarray, dict]:
+    """The holdable goal's rows (:mod:`pplc.reward.goal`) and their ``goal_method`` entries.
+
+    Where the logs give no holdable limit below the source's goal, the rows and
+    the basis stay the source's (``source_rows``, ``source``).
+    """
+    run = train["run"].to_numpy() if "run" in train.columns else np.zeros(len(train), dtype=np.int64)
+    found = holdable_goal(
+        y, velocity_m_s, run, safe, threshold_m_s, float(np.median(y[source_rows])), params, log
+    )
+    rows = found.pop("rows")
+    all_rows = found.pop("all_rows")
+    rule = {"margin_quantile": float(params.goal_margin_quantile), "min_r2": float(params.goal_min_r2)}
+    method = {**source, "method": "holdable", **rule, **found}
+    if rows is None:
+        return source_rows, method
+    w = found["window_s"]
+    method["basis"] = (
+        f"too few safe rows near the holdable concentration: all rows whose trailing {w}-s mean lies in "
+        "the band"
+        if all_rows
+        else f"safe rows whose trailing {w}-s mean concentration lies in the band around the holdable one"
+    )
+    if all_rows:
+        log(f"reward: warning: {method['basis']}")
+    return rows, method
+
+
 def build_spec(
     train: pd.DataFrame, table: ChannelTable, som: pd.DataFrame | None, params, log=print
 ) -> RewardSpec:
@@ -83,19 +140,19 @@ def build_spec(
     thr, clamped = gaussian_thresholds(mean, std, sides, params.confidence, alarm)
     gauss, _ = gaussian_thresholds(mean, std, sides, params.confidence, np.full(len(alarm), np.nan))
 
-    # goal: median of the safe rows at the top of the concentration
+    # goal (eq. 16): the per-channel median of the safe rows at the top of the concentration, or near
+    # the concentration the line can hold
     proto = RewardSpec(channels, concerns, sides, lo, hi, mean, thr, alarm)
     safe = ~proto.violations(H).any(axis=1)
     y = train[target].to_numpy(dtype=float)
-    q = float(params.goal_quantile)
-    cut = float(np.quantile(y[safe], q)) if safe.any() else float(np.quantile(y, q))
-    rows = safe & (y >= cut)
-    goal_basis = "safe rows with concentration at or above the quantile"
-    if rows.sum() < params.min_goal_rows:
-        cut = float(np.quantile(y, q))
-        rows = y >= cut
-        goal_basis = "too few safe top rows: all rows with concentration at or above the quantile"
-        log(f"reward: warning: {goal_basis}")
+    rows, goal_method = top_quantile_rows(y, safe, target, params, log)
+    if params.goal == "holdable":
+        v = concerns.index("velocity")
+        rows, goal_method = holdable_rows(train, y, H[:, v], thr[v], safe, rows, goal_method, params, log)
+    goal_method.update(n_rows=int(rows.sum()), n_safe_rows=int(safe.sum()), n_train=len(H))
+    goal_method["statistic"] = "median per channel"
+    if params.goal == "holdable":
+        goal_method["goal_cv_pct"] = float(np.median(y[rows]))
     goal = np.median(H[rows], axis=0)
     spec = RewardSpec(
         channels, concerns, sides, lo, hi, goal, thr, alarm, float(params.safety_weight), params.tendency
@@ -154,21 +211,17 @@ def build_spec(
         {
             "target": target,
             "concentration": {
-                "goal": f"density channel {channels[0]!r}, goal from the rows of highest {target!r}",
+                "goal": (
+                    f"density channel {channels[0]!r}, goal from the rows near the highest sustained "
+                    f"{target!r} the discharge line can hold"
+                    if params.goal == "holdable"
+                    else f"density channel {channels[0]!r}, goal from the rows of highest {target!r}"
+                ),
                 "safety": f"density channel {channels[0]!r} (alarm_high {entry_alarm(per[0])})",
                 "why": "density carries the alarm; it is affine in the volumetric concentration, "
                 "so a high-density goal is a high-concentration goal",
             },
-            "goal_method": {
-                "basis": goal_basis,
-                "target": target,
-                "quantile": q,
-                "target_cut": cut,
-                "n_rows": int(rows.sum()),
-                "n_safe_rows": int(safe.sum()),
-                "n_train": len(H),
-                "statistic": "median per channel",
-            },
+            "goal_method": goal_method,
             "threshold_method": {
                 "kind": "central Gaussian confidence interval of the training rows, bound on the alarm side",
                 "confidence": float(params.confidence),

@@ -29,6 +29,8 @@ Definitions (``x̂`` is normalised, all distances Euclidean in normalised units)
   concentration (default the top decile); the goal is their per-channel
   median. So it is a state the operator actually reached, at high
   concentration, with the other channels at the levels that came with it.
+  ``goal: holdable`` takes the safe rows near the highest concentration the
+  discharge line can hold instead (:mod:`pplc.reward.goal`).
 - **Safety thresholds** ``h_safe``: the bound of the central Gaussian
   confidence interval at level ``confidence`` (default 0.95) of each channel's
   training distribution, on its alarm side: ``μ + z σ`` for an upper alarm,

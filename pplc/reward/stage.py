@@ -20,6 +20,7 @@ from pplc.params import param
 from pplc.reward.baseline import operator_baseline
 from pplc.reward.build import build_spec, entry_alarm, read_som_ranks
 from pplc.reward.figures import plot_operator
+from pplc.reward.goal import GOALS
 from pplc.reward.spec import TENDENCIES
 from pplc.runs import n_train, read_clean_logs, train_part
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
@@ -42,6 +43,41 @@ class Params:
         exclusive_maximum=1,
     )
     min_goal_rows: int = param(10, "Fewer safe goal rows than this fall back to all top rows.", minimum=1)
+    goal: Literal[GOALS] = param(
+        "top_quantile",
+        "Goal rows of eq. 16: 'top_quantile' is the source's (safe rows at or above goal_quantile); "
+        "'holdable' the safe rows near the highest concentration whose trailing mean, over the line's "
+        "memory, the logs predict to keep the flow velocity at or above its threshold plus a margin "
+        "(docs/reward.md).",
+    )
+    goal_windows_s: tuple[int, ...] = param(
+        (30, 60, 120, 240, 360, 480, 600, 900),
+        "Holdable goal: candidate windows (s) of the trailing mean concentration; the line's memory is "
+        "the one that best explains the flow velocity (largest R^2 of a straight line).",
+        minimum=1,
+        min_items=1,
+        unique_items=True,
+    )
+    goal_margin_quantile: float = param(
+        0.1,
+        "Holdable goal: the velocity margin above the threshold is minus this quantile of the fit's "
+        "residuals (at the holdable concentration this share of the seconds lies below the threshold).",
+        exclusive_minimum=0,
+        exclusive_maximum=1,
+    )
+    goal_min_r2: float = param(
+        0.1,
+        "Holdable goal: a line memory explaining less of the velocity's variance than this is no "
+        "relation; the goal stays the source's (with a warning).",
+        minimum=0,
+        maximum=1,
+    )
+    goal_band_pct: float = param(
+        0.5,
+        "Holdable goal: goal rows have a trailing mean within this many points of the holdable "
+        "concentration, the band widened by as much until min_goal_rows are found.",
+        exclusive_minimum=0,
+    )
     safety_weight: float = param(1.0, "Weight of the safety term (w_s of eq. 15).", minimum=0)
     tendency: Literal[TENDENCIES] = param(
         "signed",
@@ -62,6 +98,38 @@ class Params:
 
 def _fmt(value, spec: str) -> str:
     return "n/a" if value is None else format(value, spec)
+
+
+def goal_line(method: dict) -> str:
+    """One log line of the holdable goal's derivation (its ``goal_method``)."""
+    w, fit, cv = method["window_s"], method["fit"], method["holdable_cv_pct"]
+    if w is None:
+        return f"reward: goal holdable: {method['why']}"
+    best = next(s for s in method["window_scores"] if s["window_s"] == w)
+    text = (
+        f"reward: goal holdable: line memory {w} s (R^2 {best['r2']:.3f}); velocity = "
+        f"{fit['intercept']:.4g} {fit['slope']:+.4g} x trailing mean, margin {fit['margin_m_s']:.3g} "
+        f"above the threshold {method['velocity_threshold_m_s']:.4g}; holdable {_fmt(cv, '.4g')}"
+    )
+    if method["rows_from"] == "holdable":
+        low, high = method["band_pct"]
+        return text + f"; goal from {method['n_rows']} rows with trailing mean in [{low:.4g}, {high:.4g}]"
+    return text + "; the goal stays the source's"
+
+
+def goal_metrics(method: dict) -> dict:
+    """The holdable goal's MLflow metrics (absent where the logs gave no value)."""
+    fit = method["fit"] or {}
+    return {
+        "goal_window_s": method["window_s"],
+        "goal_holdable_cv_pct": method["holdable_cv_pct"],
+        "goal_cv_pct": method["goal_cv_pct"],
+        "goal_fit_slope": fit.get("slope"),
+        "goal_fit_intercept": fit.get("intercept"),
+        "goal_margin_m_s": fit.get("margin_m_s"),
+        "goal_rows": method["n_rows"],
+        "goal_from_holdable_rows": float(method["rows_from"] == "holdable"),
+    }
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
@@ -85,6 +153,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
             f"{' (= alarm)' if e['threshold_clamped_to_alarm'] else ''}, alarm {entry_alarm(e)}, "
             f"goal {e['goal']:.4g}"
         )
+    if p.goal == "holdable":
+        log(goal_line(spec.meta["goal_method"]))
     spec.save(outdir / "spec.json")
 
     summary, series = operator_baseline(logs, spec, n_tr, p.episode_merge_s)
@@ -121,6 +191,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         metrics[f"operator_reward_per_hour_{split}"] = s["reward_per_hour"]
         metrics[f"operator_violation_s_per_hour_{split}"] = s.get("violation_s_per_hour_any")
         metrics[f"operator_alarm_s_per_hour_{split}"] = s.get("alarm_s_per_hour_any")
+    if p.goal == "holdable":
+        metrics.update(goal_metrics(spec.meta["goal_method"]))
     for e in spec.meta["per_concern"]:
         metrics[f"threshold_{e['concern']}"] = e["threshold"]
         metrics[f"goal_{e['concern']}"] = e["goal"]

@@ -378,6 +378,54 @@ properties:
         minimum: 1
         default: 10
         description: Fewer safe goal rows than this fall back to all top rows.
+      goal:
+        type: string
+        enum:
+        - top_quantile
+        - holdable
+        default: top_quantile
+        description: 'Goal rows of eq. 16: ''top_quantile'' is the source''s (safe rows at or above goal_quantile);
+          ''holdable'' the safe rows near the highest concentration whose trailing mean, over the line''s
+          memory, the logs predict to keep the flow velocity at or above its threshold plus a margin (docs/reward.md).'
+      goal_windows_s:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        minItems: 1
+        uniqueItems: true
+        default:
+        - 30
+        - 60
+        - 120
+        - 240
+        - 360
+        - 480
+        - 600
+        - 900
+        description: 'Holdable goal: candidate windows (s) of the trailing mean concentration; the line''s
+          memory is the one that best explains the flow velocity (largest R^2 of a straight line).'
+      goal_margin_quantile:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.1
+        description: 'Holdable goal: the velocity margin above the threshold is minus this quantile of
+          the fit''s residuals (at the holdable concentration this share of the seconds lies below the
+          threshold).'
+      goal_min_r2:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.1
+        description: 'Holdable goal: a line memory explaining less of the velocity''s variance than this
+          is no relation; the goal stays the source''s (with a warning).'
+      goal_band_pct:
+        type: number
+        exclusiveMinimum: 0
+        default: 0.5
+        description: 'Holdable goal: goal rows have a trailing mean within this many points of the holdable
+          concentration, the band widened by as much until min_goal_rows are found.'
       safety_weight:
         type: number
         minimum: 0
@@ -847,6 +895,71 @@ properties:
         default: 99.0
         description: 'Without a policy: the percentile of the operators'' setpoint changes per second:
           the rate limit.'
+  forecast:
+    type: object
+    description: The line model of the predictive guard (beyond the source).
+    additionalProperties: false
+    default: {}
+    properties:
+      memory_candidates_s:
+        type: array
+        items:
+          type: integer
+          minimum: 2
+        default:
+        - 60
+        - 120
+        - 240
+        - 360
+        - 480
+        - 600
+        - 900
+        description: Trailing windows (s) tried for the line's memory; the one that best explains the
+          velocity is kept.
+      leads_s:
+        type: array
+        items:
+          type: integer
+          minimum: 1
+        default:
+        - 30
+        - 60
+        - 120
+        - 180
+        - 300
+        description: Seconds ahead the guard looks.
+      coverage:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.95
+        description: Share of the calibration rows whose unsafe-side error the margin covers (split conformal).
+      min_r2:
+        type: number
+        maximum: 1
+        default: 0.5
+        description: The guard checks a (channel, lead) whose calibration R² is at least this.
+      calibration_share:
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.25
+        description: The last share of the training rows, held back to calibrate.
+      yield_window_s:
+        type: integer
+        minimum: 2
+        default: 120
+        description: Trailing window (s) of the soil's yield (Cv per m/min).
+      mix_s:
+        type: number
+        exclusiveMinimum: 0
+        default: 15.0
+        description: Lag (s) of the fresh concentration after a setpoint change.
+      bias_window_s:
+        type: integer
+        minimum: 1
+        default: 30
+        description: Trailing window (s) of the residual carried forward.
   evaluate:
     type: object
     description: Every controller from the same held-out starts, on the learned model and the plant.
@@ -912,3 +1025,12 @@ properties:
         description: Processes of each evaluate-rollouts job's plant rollouts (the rule's threads; one
           (policy, start) per task). 1 on 2 cores, where the jobs run beside TD3's training; more on a
           cluster.
+      guarded:
+        type: array
+        items:
+          type: string
+        default:
+        - pi
+        - td3
+        description: Controllers also evaluated inside the predictive guard (rows NAME+guard, on the plant
+          only).
