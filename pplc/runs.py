@@ -99,3 +99,36 @@ def window_ends(frame: pd.DataFrame, window: int, horizon: int = 1) -> dict[str,
     t = t[run[t - window + 1] == run[t + horizon]]
     split = frame["split"].to_numpy()
     return {name: t[split[t] == name] for name in SPLITS}
+
+
+def window_mean(values, run, first, width: int) -> np.ndarray:
+    """Mean of ``values[first .. first + width - 1]`` for each entry of ``first``.
+
+    NaN where the window leaves the array or its run, or holds a non-finite
+    value. Runs are contiguous: the same id at both ends means one run
+    throughout. Prefix sums, so any number of windows costs one pass.
+    """
+    x = np.asarray(values, dtype=float)
+    run, first, w = np.asarray(run), np.asarray(first, dtype=np.int64), int(width)
+    out = np.full(first.shape, np.nan)
+    if w < 1:
+        return out
+    finite = np.isfinite(x)
+    total = np.concatenate([[0.0], np.cumsum(np.where(finite, x, 0.0))])
+    gaps = np.concatenate([[0], np.cumsum(~finite)])
+    inside = (first >= 0) & (first + w <= len(x))
+    f = first[inside]
+    full = (run[f] == run[f + w - 1]) & (gaps[f + w] == gaps[f])
+    idx = np.flatnonzero(inside)[full]
+    out[idx] = (total[f[full] + w] - total[f[full]]) / w
+    return out
+
+
+def trailing_mean(values, run, window_s: int) -> np.ndarray:
+    """Mean over the ``window_s`` rows (1 Hz: seconds) up to and including each row, within its run."""
+    return window_mean(values, run, np.arange(len(values)) - int(window_s) + 1, window_s)
+
+
+def leading_mean(values, run, window_s: int) -> np.ndarray:
+    """Mean over the ``window_s`` rows after each row (not including it), within its run."""
+    return window_mean(values, run, np.arange(len(values)) + 1, window_s)

@@ -10,9 +10,10 @@ import pytest
 from conftest import run_pplc, toy_reward_spec, write_clean
 from test_pi import TRUE, _pi, step_input
 
-from pplc.controller.forecast import LineForecast, LineState, _leading_mean, _trailing_mean
+from pplc.controller.forecast import LineForecast, LineState
 from pplc.controller.predictive import PredictiveGuard
 from pplc.io import read_json
+from pplc.runs import leading_mean, trailing_mean
 
 SAFETY = {
     "density": "density_t_m3",
@@ -63,18 +64,18 @@ def fitted(tmp_path_factory):
 def test_trailing_and_leading_means_are_the_hand_computed_ones():
     x = np.arange(10, dtype=float) ** 2
     run = np.array([0] * 6 + [1] * 4)
-    trail = _trailing_mean(x, run, 3)
+    trail = trailing_mean(x, run, 3)
     assert np.isnan(trail[:2]).all() and np.isnan(trail[6:8]).all()  # the window leaves the run
     assert trail[2] == pytest.approx((0 + 1 + 4) / 3) and trail[5] == pytest.approx((9 + 16 + 25) / 3)
     assert trail[9] == pytest.approx((49 + 64 + 81) / 3)
-    lead = _leading_mean(x, run, 2)
+    lead = leading_mean(x, run, 2)
     assert (
         lead[0] == pytest.approx((1 + 4) / 2)
         and np.isnan(lead[4])
         and lead[6] == pytest.approx((49 + 64) / 2)
     )
     x[4] = np.nan  # a NaN spoils the windows that hold it, and only those
-    trail = _trailing_mean(x, run, 3)
+    trail = trailing_mean(x, run, 3)
     assert np.isnan(trail[4:6]).all() and trail[3] == pytest.approx((1 + 4 + 9) / 3)
 
 

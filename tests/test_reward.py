@@ -324,7 +324,7 @@ def holdable(tmp_path_factory):
 
 
 def test_trailing_mean_stays_within_one_run():
-    from pplc.reward.goal import trailing_mean
+    from pplc.runs import trailing_mean
 
     x = np.arange(10, dtype=float)
     run = np.array([0, 0, 0, 0, 0, 1, 1, 1, 1, 1])

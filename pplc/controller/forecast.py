@@ -45,39 +45,11 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from pplc.runs import leading_mean, trailing_mean
+
 FORMAT = "pplc.line_forecast"
 #: Below this trailing mean setpoint (m/min) the yield κ is not estimated from the stream.
 MIN_SWING_M_MIN = 1.0
-
-
-def _sums(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Prefix sums of ``x`` with NaN as 0, and prefix counts of its non-finite values."""
-    bad = ~np.isfinite(x)
-    return (np.concatenate([[0.0], np.cumsum(np.where(bad, 0.0, x))]),
-            np.concatenate([[0], np.cumsum(bad)]))  # fmt: skip
-
-
-def _window_mean(x: np.ndarray, run: np.ndarray, first: np.ndarray, w: int) -> np.ndarray:
-    """Mean of ``x[first .. first+w-1]`` per entry; NaN where it leaves ``x``, its run, or meets a NaN."""
-    n = len(x)
-    c, bad = _sums(x)
-    out = np.full(len(first), np.nan)
-    ok = (first >= 0) & (first + w <= n)
-    f = first[ok]
-    good = (run[f] == run[f + w - 1]) & (bad[f + w] == bad[f])
-    idx = np.flatnonzero(ok)[good]
-    out[idx] = (c[f[good] + w] - c[f[good]]) / w
-    return out
-
-
-def _trailing_mean(x: np.ndarray, run: np.ndarray, w: int) -> np.ndarray:
-    """Mean of ``x[t-w+1 .. t]`` within one run (NaN where the window leaves the run or holds a NaN)."""
-    return _window_mean(x, run, np.arange(len(x)) - w + 1, w)
-
-
-def _leading_mean(x: np.ndarray, run: np.ndarray, lead: int) -> np.ndarray:
-    """Mean of ``x[t+1 .. t+lead]`` within one run (NaN where it leaves the run or holds a NaN)."""
-    return _window_mean(x, run, np.arange(len(x)) + 1, lead)
 
 
 def _design(cv, cv_w, s) -> np.ndarray:
@@ -132,18 +104,18 @@ class LineForecast:
         iv = list(concerns).index(velocity)
         scores = {}
         for w in memory_candidates_s:
-            cv_w = _trailing_mean(cv, run, int(w))
+            cv_w = trailing_mean(cv, run, int(w))
             scores[int(w)] = _r2(_design(cv, cv_w, s), Y[:, iv])
         memory = max(scores, key=lambda w: scores[w])
-        cv_w = _trailing_mean(cv, run, memory)
+        cv_w = trailing_mean(cv, run, memory)
         X = _design(cv, cv_w, s)
         ok = np.isfinite(X).all(axis=1) & np.isfinite(Y).all(axis=1)
         if ok.sum() < 10 * X.shape[1]:
             raise ValueError(f"too few rows with a full {memory}-s window to fit the line model")
         coef = np.linalg.lstsq(X[ok], Y[ok], rcond=None)[0].T  # (channels, 4)
-        s_mean = _trailing_mean(s, run, yield_window_s)
+        s_mean = trailing_mean(s, run, yield_window_s)
         swinging = s_mean >= MIN_SWING_M_MIN
-        k = _trailing_mean(cv, run, yield_window_s)[swinging] / s_mean[swinging]
+        k = trailing_mean(cv, run, yield_window_s)[swinging] / s_mean[swinging]
         k = k[np.isfinite(k)]
         if len(k) == 0:
             raise ValueError("the logs never show the dredger swinging: no yield to fit the line model")
@@ -249,15 +221,15 @@ class LineForecast:
         s = frame[self.action].to_numpy(dtype=float)
         Y = frame[list(self.channels)].to_numpy(dtype=float)
         W = self.memory_s
-        cv_w = _trailing_mean(cv, run, W)
+        cv_w = trailing_mean(cv, run, W)
         static = _design(cv, cv_w, s) @ self.coef.T  # F1 with the measured inputs
         bias = np.column_stack(
             [
-                _trailing_mean(Y[:, k] - static[:, k], run, self.bias_window_s)
+                trailing_mean(Y[:, k] - static[:, k], run, self.bias_window_s)
                 for k in range(len(self.channels))
             ]
         )
-        ym, sm = _trailing_mean(cv, run, self.yield_window_s), _trailing_mean(s, run, self.yield_window_s)
+        ym, sm = trailing_mean(cv, run, self.yield_window_s), trailing_mean(s, run, self.yield_window_s)
         kappa = self._kappa(ym, sm)
         n, lmax = len(frame), max(self.leads_s)
         t = np.arange(W, n - lmax) if rows is None else np.asarray(rows)
@@ -268,7 +240,7 @@ class LineForecast:
         c = np.concatenate([[0.0], np.cumsum(cv)])
         start = t - W + 1  # the window's first row
         oldest = (c[start[:, None] + leads] - c[start[:, None]]) / leads  # (rows, leads)
-        held = np.stack([_leading_mean(s, run, int(L))[t] for L in leads], axis=1)  # the operator's
+        held = np.stack([leading_mean(s, run, int(L))[t] for L in leads], axis=1)  # the operator's
         now = {"cv": cv[t], "cv_w": cv_w[t], "kappa": kappa[t], "oldest": oldest, "bias": bias[t]}
         # one candidate per (row, lead): predict with every lead's held setpoint, keep the diagonal
         pred_all = self.predict(now, held[:, None, :])  # (rows, channels, leads, leads)

@@ -127,7 +127,8 @@ def goal_rows(train, spec, y) -> np.ndarray:
     method = spec.meta.get("goal_method", {})
     safe = ~spec.violations(h).any(axis=1)
     if method.get("method") == "holdable" and method.get("rows_from") == "holdable":
-        from pplc.reward.goal import band_rows, trailing_mean
+        from pplc.reward.goal import band_rows
+        from pplc.runs import trailing_mean
 
         run = train["run"].to_numpy() if "run" in train.columns else np.zeros(len(y), dtype=np.int64)
         return band_rows(trailing_mean(y, run, method["window_s"]), safe, method)

@@ -40,34 +40,12 @@ import math
 
 import numpy as np
 
+from pplc.runs import trailing_mean
+
 # the goal's rows: the source's (eq. 16 as written), or near the concentration the line can hold
 GOALS = ("top_quantile", "holdable")
 # fewer rows than this give no correlation worth ranking a window by
 MIN_FIT_ROWS = 3
-
-
-def trailing_mean(values, run, window_s: int) -> np.ndarray:
-    """Mean of ``values`` over the ``window_s`` rows (1 Hz: seconds) up to and including each row.
-
-    NaN where the window would reach back before the row's run, or holds a NaN.
-    Runs are contiguous (:mod:`pplc.runs`): the same id at both ends means one
-    run throughout.
-    """
-    x = np.asarray(values, dtype=float)
-    run = np.asarray(run)
-    n, w = len(x), int(window_s)
-    out = np.full(n, np.nan)
-    if w < 1 or w > n:
-        return out
-    finite = np.isfinite(x)
-    total = np.concatenate([[0.0], np.cumsum(np.where(finite, x, 0.0))])
-    gaps = np.concatenate([[0], np.cumsum(~finite)])
-    t = np.arange(w - 1, n)
-    start = t - w + 1
-    full = (run[start] == run[t]) & (gaps[t + 1] == gaps[start])
-    t, start = t[full], start[full]
-    out[t] = (total[t + 1] - total[start]) / w
-    return out
 
 
 def _line(x: np.ndarray, y: np.ndarray) -> dict | None:
