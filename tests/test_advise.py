@@ -139,3 +139,38 @@ def test_stdin_an_unreadable_row_names_it(results, raw_csv):
     n = len(header.split(","))
     assert f"stdin, row 2: {n + 1} fields, the header has {n}" in out.stderr
     assert len(parse(out.stdout)) == 1  # the first row was answered before
+
+
+@pytest.fixture(scope="module")
+def guarded_results(tmp_path_factory):
+    """A results root long enough to fit the predictive guard's line model (``forecast/model.json``)."""
+    root = build_results(tmp_path_factory.mktemp("guarded"), n=3000)
+    fit = run_pplc(
+        "forecast", root / "clean/logs.parquet", root / "clean/channels.csv", root / "reward/spec.json",
+        root / "forecast", "--memory-candidates-s", "[60, 120]", "--leads-s", "[30, 60]", "--min-r2", "0",
+    )  # fmt: skip
+    assert fit.returncode == 0, fit.stderr
+    return root
+
+
+def test_the_guard_caps_and_says_so_and_needs_its_model(guarded_results, tmp_path):
+    frame = pd.read_parquet(guarded_results / "clean/logs.parquet").drop(columns=["segment", "split", "run"])
+    logs = tmp_path / "logs.csv"
+    frame.iloc[2000:2400].to_csv(logs, index=False)
+    bare = parse(run_pplc("advise", logs, "--results", guarded_results).stdout)
+    out = run_pplc("advise", logs, "--results", guarded_results, "--guard")
+    assert out.returncode == 0, out.stderr
+    rows = parse(out.stdout)
+    assert len(rows) == len(bare) == 400
+    # before the guard has a minute of history it lets the controller's setpoint through
+    assert [r["swing_speed_m_min"] for r in rows[:59]] == [r["swing_speed_m_min"] for r in bare[:59]]
+    acted = [r for r in rows if r["reason"].startswith("guard: ")]
+    assert acted, "the toy thresholds (mean ± 2 std) should make the guard act on a random policy"
+    assert all(0 <= float(r["swing_speed_m_min"]) <= 20 for r in rows)
+    (guarded_results / "forecast/model.json").rename(tmp_path / "model.json")
+    try:
+        missing = run_pplc("advise", logs, "--results", guarded_results, "--guard")
+    finally:
+        (tmp_path / "model.json").rename(guarded_results / "forecast/model.json")
+    assert missing.returncode == 2 and missing.stderr.count("\n") == 1
+    assert "forecast/model.json: not found; it is written by the 'forecast' stage" in missing.stderr

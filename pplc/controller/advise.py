@@ -2,7 +2,8 @@
 
 ::
 
-    python -m pplc advise LOGS --results DIR [--algo td3|ddpg --seed 0 | --algo pi [--pi FILE]] [--out FILE]
+    python -m pplc advise LOGS --results DIR [--algo td3|ddpg --seed 0 | --algo pi [--pi FILE]] [--guard]
+                         [--out FILE]
 
 ``LOGS`` is a CSV or Parquet file with the channels of ingest's roles and the
 timestamp column (read by :func:`pplc.io.read_table`), or ``-``: CSV rows on
@@ -16,6 +17,13 @@ once (a live feed: send a row, read its answer, send the next). Writes CSV
 (:class:`~pplc.controller.pi.PIController`) from ``--pi FILE``, else from
 ``DIR/pi/controller.json``, else fitted on the spot from ``DIR``'s training
 logs.
+
+``--guard`` wraps the controller in the predictive guard
+(:class:`~pplc.controller.predictive.PredictiveGuard`, ``DIR/forecast/model.json``
+and the thresholds of ``DIR/reward/spec.json``): it caps the setpoint where
+the line model foresees a threshold crossed, never raises it, and says so in
+the reason column (``guard: velocity in 120 s``). It reads the concentration
+and the five safety channels as well.
 
 Bad *values* (text in a numeric cell, NaN, a backwards timestamp) are the
 controller's business: it holds or slows down and says why. The user's
@@ -49,6 +57,11 @@ def add_parser(sub) -> None:
         "--pi", type=Path, metavar="FILE", help="PI controller JSON (default DIR/pi/controller.json)"
     )
     p.add_argument(
+        "--guard",
+        action="store_true",
+        help="cap the setpoint where the line model (DIR/forecast/model.json) foresees a threshold crossed",
+    )
+    p.add_argument(
         "--out", type=Path, metavar="FILE", help="write the CSV here (atomically) instead of stdout"
     )
     p.set_defaults(stage=None, handler=run)
@@ -56,6 +69,18 @@ def add_parser(sub) -> None:
 
 def load_controller(args, channel_names=None):
     """The controller ``args`` name (a :class:`~pplc.io.UserInputError` if its files are missing)."""
+    controller = _load_bare(args, channel_names)
+    if not getattr(args, "guard", False):
+        return controller
+    from pplc.controller.files import results_file
+    from pplc.controller.predictive import PredictiveGuard
+
+    return PredictiveGuard.from_files(
+        controller, results_file(args.results, "forecast"), results_file(args.results, "reward")
+    )
+
+
+def _load_bare(args, channel_names=None):
     if args.algo == "pi":
         from pplc.controller.files import FILES
         from pplc.controller.pi import PIController

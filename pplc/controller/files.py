@@ -19,6 +19,7 @@ FILES = {
     "logs": ("clean/logs.parquet", "ingest"),
     "reward": ("reward/spec.json", "reward"),
     "pi": ("pi/controller.json", "pi"),
+    "forecast": ("forecast/model.json", "forecast"),
 }
 
 
