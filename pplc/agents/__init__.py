@@ -4,8 +4,9 @@ S seeds learn side by side in one job as stacked tensors, each an independent
 learner with its own random streams:
 
 - ``params.py``: :class:`AgentParams` (Table 4 and the TD3 / PER / SD3
-  settings) and :func:`algorithm_defaults` (the five switches that make TD3
-  or DDPG), without torch;
+  settings), :func:`algorithm_defaults` (the five switches that make TD3
+  or DDPG) and the agent stages' ``Params`` (with the learned env's options of
+  :mod:`pplc.envs.options`), without torch;
 - ``networks.py``: actor and fused twin critics, ``(S, in, out)`` weights, one
   ``baddbmm`` per layer, gradients backpropagated by hand; ``optim.py``: Adam
   on the flat stack;

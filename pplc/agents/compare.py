@@ -17,7 +17,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import WORLD_INPUTS, Params, fixed_start_scorer, load_world
+from pplc.agents.params import Params
+from pplc.envs.inputs import WORLD_INPUTS, load_world
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json
 from pplc.plots import subplots
 from pplc.stage import Input, Stage, StageResult
@@ -75,7 +76,8 @@ def plot_fig12(
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
     """Stage ``agents-compare`` (see the module docstring)."""
-    from pplc.agents.fixed_starts import operator_actions, summarise
+    from pplc.agents.fixed_starts import fixed_start_scorer, summarise
+    from pplc.envs.starts import operator_actions
 
     outdir = Path(outdir)
     world = load_world(inputs, params.bounded)

@@ -2,16 +2,16 @@
 
 The training curve of an agent is measured on episodes from random starts
 with exploration noise; to compare a policy with the operator, both act from
-the *same* starting windows with the *same* transition-noise seeds:
+the *same* starting windows (:func:`pplc.envs.starts.fixed_starts`) with the
+*same* transition-noise seeds:
 
 - the operator: its logged setpoints ``a_t, a_{t+1}, ...`` from the start row
-  on, replayed through the same :class:`~pplc.envs.action.ActionMap` (range
-  and rate limit) every controller faces;
+  on (:func:`pplc.envs.starts.operator_actions`), replayed through the same
+  :class:`~pplc.envs.action.ActionMap` (range and rate limit) every controller faces;
 - a policy: its deterministic action (no exploration noise) at every step.
 
-Starts are evenly spaced rows of the training split that end a window inside
-one run with the operator dredging and whose run lasts the whole horizon, so
-the operator has a logged action for every step.
+:func:`fixed_start_scorer` builds the starts and the env both agent stages
+(``agent``, ``agents-compare``) score every controller with.
 """
 
 from __future__ import annotations
@@ -20,22 +20,29 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pplc.runs import window_ends
-
 #: Sums over an episode (the reward's parts and the violation steps), and means.
 EPISODE_SUMS = ("reward", "tendency", "safety", "violations")
 EPISODE_MEANS = ("concentration",)
 
 
-def fixed_starts(world, horizon: int, n: int, split: str = "train") -> np.ndarray:
-    """Up to ``n`` evenly spaced rows of ``split`` ending a window while dredging, ``horizon`` rows left."""
-    ends = window_ends(world.frame, world.window, horizon)[split]
-    ends = ends[world.setpoints[ends] > 0]
-    if len(ends) == 0:
-        raise ValueError(f"no {split} window with {horizon} rows after it in one run while dredging")
-    if len(ends) > n:
-        ends = ends[np.unique(np.linspace(0, len(ends) - 1, n).round().astype(int))]
-    return ends
+def fixed_start_scorer(world, params):
+    """The fixed starts, and a function scoring ``act_for(starts, action_map)`` from them.
+
+    ``params``: the agent stages' :class:`~pplc.agents.params.Params`. Built
+    once per job: every controller (each seed's policy, the operator) is
+    scored by the same env from the same starts with the same noise seeds.
+    """
+    from pplc.envs.starts import fixed_starts
+    from pplc.envs.vector import LearnedDredgerVectorEnv
+
+    starts = fixed_starts(world, params.episode_steps, params.eval_starts)
+    envs = LearnedDredgerVectorEnv(len(starts), world=world, **params.env_options())
+    noise_seeds = [10_000 + i for i in range(len(starts))]  # one per start, the same for every controller
+
+    def score(act_for) -> dict:
+        return rollout(envs, starts, noise_seeds, act_for(starts, envs.action_map), params.episode_steps)
+
+    return starts, score
 
 
 def rollout(
@@ -76,16 +83,6 @@ def _step_value(info: dict, ended: np.ndarray, key: str) -> np.ndarray:
         return final
     mask = ended.reshape(-1, *[1] * (final.ndim - 1))
     return np.where(mask, final, np.asarray(value, dtype=float))
-
-
-def operator_actions(world, action_map, starts: np.ndarray) -> Callable[[int, np.ndarray], np.ndarray]:
-    """The operator's logged setpoint at row ``start + k``, as the action whose target it is."""
-    setpoints = world.setpoints
-
-    def act(k, obs):
-        return action_map.to_action(setpoints[starts + k]).reshape(-1, 1).astype(np.float32)
-
-    return act
 
 
 def summarise(scores: dict, concerns) -> dict:

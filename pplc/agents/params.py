@@ -5,13 +5,20 @@ TD3 / PER / SD3 settings). What makes TD3 (Alg. 1) and DDPG (eq. 20-22) differ
 is five switches, :func:`algorithm_defaults`; a switch left ``None`` in
 ``AgentParams`` takes its algorithm's value (set one to run an ablation, e.g.
 TD3 without PER).
+
+:class:`Params` is the config section ``agents:`` of both agent stages
+(``agent`` and ``agents-compare``): ``AgentParams``, the job's algorithm and
+seeds, the learned env's options (declared in :mod:`pplc.envs.options`) and
+the fixed starts the policies are scored from.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from pplc import params as P
+from pplc.envs.options import TrainingOptions, WorldOptions, option
 from pplc.io import UserInputError
 from pplc.params import param
 
@@ -82,6 +89,41 @@ class AgentParams:
         minimum=1,
     )
     log_every: int = param(10, "Episodes between progress lines.", minimum=1)
+
+
+@dataclass(frozen=True)
+class Params(AgentParams):
+    """TD3 (Alg. 1) and DDPG (eq. 20-22) against the learned dredger (source §4.4, Table 4)."""
+
+    algo: Literal["td3", "ddpg"] = param("td3", "Algorithm of this job (the rule's wildcard).", config=None)
+    algos: tuple[Literal["td3", "ddpg"], ...] = param(
+        ALGOS, "Algorithms trained and compared.", min_items=1, unique_items=True, job=False
+    )
+    threads: int = param(
+        1, "Torch threads per job (the algorithms train side by side).", minimum=1, job=False
+    )
+    seeds: tuple[int, ...] = param(
+        (0, 1, 2), "Seeds: one independent learner each, trained together in one job.", minimum=0, min_items=1
+    )
+    # the learned env's options (pplc.envs.options: WorldOptions, TrainingOptions)
+    transition_noise: float = option("transition_noise")
+    sample_member: bool = option("sample_member")
+    uncertainty_penalty: float = option("uncertainty_penalty")
+    halt_on_uncertainty: bool = option("halt_on_uncertainty")
+    bounded: bool | None = option("bounded")
+    rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")
+    rate_limit_percentile: float = option("rate_limit_percentile")
+    eval_starts: int = param(
+        20, "Fixed training windows where the operator is replayed and each policy scored.", minimum=1
+    )
+
+    def env_options(self) -> dict:
+        """The learned env's keywords the agents train and are scored with (``bounded``: the world's)."""
+        return {
+            "horizon": self.episode_steps,
+            **WorldOptions.of(self).env_kwargs(),
+            **TrainingOptions.of(self).env_kwargs(),
+        }
 
 
 #: Keys that change what is learned (a checkpoint must match them); the rest only schedules I/O.

@@ -13,76 +13,23 @@ to act: observation statistics, action mapping and rate limit),
 steps per concern, mean decoded concentration) and ``seed{s}/metrics.json``
 (mean return over the last 50 episodes, the best, violation steps per
 episode, the policy's return from the fixed starts where the operator is
-replayed (:mod:`pplc.agents.fixed_starts`), env steps, updates, wall time).
+replayed (:mod:`pplc.agents.fixed_starts`), env steps, updates, wall time);
+``policy.pt`` is in the format of :mod:`pplc.envs.policy`.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
 
 from pplc import params as P
-from pplc.agents.params import ALGOS, AgentParams
+from pplc.agents.params import AgentParams, Params
+from pplc.envs.inputs import WORLD_INPUTS, load_world
 from pplc.io import atomic_path, write_csv, write_json
-from pplc.params import param
-from pplc.stage import CHANNEL_TABLE, Input, Stage, StageResult
-
-POLICY_FORMAT = "pplc.policy"
-POLICY_FORMAT_VERSION = 1
-
-
-@dataclass(frozen=True)
-class Params(AgentParams):
-    """TD3 (Alg. 1) and DDPG (eq. 20-22) against the learned dredger (source §4.4, Table 4)."""
-
-    algo: Literal["td3", "ddpg"] = param("td3", "Algorithm of this job (the rule's wildcard).", config=None)
-    algos: tuple[Literal["td3", "ddpg"], ...] = param(
-        ALGOS, "Algorithms trained and compared.", min_items=1, unique_items=True, job=False
-    )
-    threads: int = param(
-        1, "Torch threads per job (the algorithms train side by side).", minimum=1, job=False
-    )
-    seeds: tuple[int, ...] = param(
-        (0, 1, 2), "Seeds: one independent learner each, trained together in one job.", minimum=0, min_items=1
-    )
-    transition_noise: float = param(
-        1.0,
-        "Random transition noise (source §5.3): times the model's residual std; 0: deterministic.",
-        minimum=0,
-    )
-    sample_member: bool = param(
-        False, "Next code from one ensemble member per step (MBPO/MOPO) instead of the mean."
-    )
-    uncertainty_penalty: float = param(
-        0.0, "Beyond the source: MOPO's lambda, reward minus lambda times the ensemble spread.", minimum=0
-    )
-    halt_on_uncertainty: bool = param(
-        False, "Beyond the source: MOReL's halt, end an episode when the spread leaves the held-out range."
-    )
-    bounded: bool | None = param(
-        None,
-        "Keep the learned env's state within its range in the training codes; null: only when the "
-        "SDAE carries channels beside its code (docs/fidelity.md).",
-    )
-    rate_limit_m_min_per_s: float | None = param(
-        None,
-        "Largest setpoint change per second; null: the percentile of the operators' changes.",
-        exclusive_minimum=0,
-    )
-    rate_limit_percentile: float = param(
-        99.0,
-        "Percentile of the operators' setpoint changes per second, while dredging, that is the rate limit.",
-        exclusive_minimum=0,
-        maximum=100,
-    )
-    eval_starts: int = param(
-        20, "Fixed training windows where the operator is replayed and each policy scored.", minimum=1
-    )
+from pplc.stage import Input, Stage, StageResult
 
 
 def agent_params(params: Params) -> dict:
@@ -91,74 +38,20 @@ def agent_params(params: Params) -> dict:
     return {k: v for k, v in P.as_dict(params).items() if k in names}
 
 
-def env_options(params: Params) -> dict:
-    return {
-        "horizon": params.episode_steps,
-        "transition_noise": params.transition_noise,
-        "sample_member": params.sample_member,
-        "uncertainty_penalty": params.uncertainty_penalty,
-        "halt_on_uncertainty": params.halt_on_uncertainty,
-        "rate_limit_m_min_per_s": params.rate_limit_m_min_per_s,
-        "rate_limit_percentile": params.rate_limit_percentile,
-    }
-
-
-def load_world(inputs, bounded: bool | None = None):
-    """The learned world from the files the rule handed in (never a folder it was not given);
-    ``bounded`` as :class:`~pplc.envs.world.LearnedWorld`'s."""
-    import pandas as pd
-
-    from pplc.channels import read_channel_table
-    from pplc.dynamics.model import DynamicsModel
-    from pplc.envs.world import LearnedWorld
-    from pplc.reward.spec import RewardSpec
-    from pplc.runs import check_facts
-    from pplc.sdae.estimator import SDAE
-
-    codes = pd.read_parquet(inputs["codes"])
-    check_facts(codes, inputs["codes"])
-    return LearnedWorld(
-        DynamicsModel.load(inputs["dynamics"]),
-        SDAE.load(inputs["sdae"]),
-        RewardSpec.load(inputs["reward"]),
-        codes,
-        read_channel_table(inputs["channels"]).target,
-        bounded,
-    )
-
-
-def fixed_start_scorer(world, params: Params):
-    """The fixed starts, and a function scoring ``act_for(starts, action_map)`` from them.
-
-    Built once per job: every controller (each seed's policy, the operator)
-    is scored by the same env from the same starts with the same noise seeds.
-    """
-    from pplc.agents.fixed_starts import fixed_starts, rollout
-    from pplc.envs.vector import LearnedDredgerVectorEnv
-
-    starts = fixed_starts(world, params.episode_steps, params.eval_starts)
-    envs = LearnedDredgerVectorEnv(len(starts), world=world, **env_options(params))
-    noise_seeds = [10_000 + i for i in range(len(starts))]  # one per start, the same for every controller
-
-    def score(act_for) -> dict:
-        return rollout(envs, starts, noise_seeds, act_for(starts, envs.action_map), params.episode_steps)
-
-    return starts, score
-
-
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
     """Stage ``agent`` ``{algo}`` (see the module docstring)."""
     import torch
 
-    from pplc.agents.fixed_starts import summarise
+    from pplc.agents.fixed_starts import fixed_start_scorer, summarise
     from pplc.agents.networks import policy_forward
     from pplc.agents.train import train
+    from pplc.envs.policy import POLICY_FORMAT, POLICY_FORMAT_VERSION
     from pplc.envs.vector import LearnedDredgerVectorEnv
 
     outdir, algo = Path(outdir), params.algo
     world = load_world(inputs, params.bounded)
     seeds = list(params.seeds)
-    envs = LearnedDredgerVectorEnv(len(seeds), world=world, **env_options(params))
+    envs = LearnedDredgerVectorEnv(len(seeds), world=world, **params.env_options())
     action_map = envs.action_map
     log(
         f"agent {algo}: seeds {seeds}, {params.episodes} episodes of {params.episode_steps} steps, "
@@ -276,15 +169,6 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         children=children,
     )
 
-
-#: The files of the learned world (:func:`load_world`), inputs of both agent stages.
-WORLD_INPUTS = {
-    "codes": Input("sdae's codes.parquet (where episodes start)"),
-    "sdae": Input("sdae's model.pt (decodes the safety channels)"),
-    "dynamics": Input("dynamics/improved/model.pt (the learned transitions)"),
-    "reward": Input("reward's spec.json (eq. 14-19)"),
-    "channels": CHANNEL_TABLE,
-}
 
 STAGE = Stage(
     name="agent",

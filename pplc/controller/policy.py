@@ -32,9 +32,8 @@ from pplc.controller.dense import policy_actor, sdae_encoder
 from pplc.controller.files import results_file
 from pplc.controller.guard import Check, CleaningParams, RowGuard, Verdict
 from pplc.envs.action import ActionMap
+from pplc.envs.policy import POLICY_FORMAT
 from pplc.io import UserInputError
-
-POLICY_FORMAT = "pplc.policy"  # pplc.agents.stage.POLICY_FORMAT (not imported: that module is the stage)
 
 
 def load_policy(path) -> dict:

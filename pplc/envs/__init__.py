@@ -14,6 +14,12 @@ CNN ensemble, the reward spec, the channel table); the plant is never seen.
   ``gymnasium.make_vec("pplc/LearnedCSD-v0", num_envs=N, results=...)``.
 - :class:`ActionMap` (``action.py``): action ``[-1, 1]`` ↔ rate-limited swing-speed
   setpoint (m/min), shared with the plant evaluation and the controller.
+- :class:`WorldOptions` and :class:`TrainingOptions` (``options.py``): the env's
+  options, declared once (what defines the world; what shapes only the training reward).
+- :func:`load_world` and :data:`WORLD_INPUTS` (``inputs.py``): the world from the files a
+  rule hands in; :func:`fixed_starts` and :func:`operator_actions` (``starts.py``): the
+  starts every controller is compared from, and the operator's logged actions from them.
+- :data:`POLICY_FORMAT` (``policy.py``): the format of the ``policy.pt`` files trained here.
 
 Entry points are strings and the names below load lazily: importing this
 package registers the environment without loading torch.
@@ -38,8 +44,16 @@ _WHERE = {
     "ActionMap": "action",
     "dredging_rate_limit": "action",
     "EpisodeOptions": "episodes",
+    "WORLD_INPUTS": "inputs",
+    "load_world": "inputs",
     "LearnedDredgerEnv": "learned",
     "make_learned_env": "learned",
+    "TrainingOptions": "options",
+    "WorldOptions": "options",
+    "POLICY_FORMAT": "policy",
+    "POLICY_FORMAT_VERSION": "policy",
+    "fixed_starts": "starts",
+    "operator_actions": "starts",
     "LearnedDredgerVectorEnv": "vector",
     "LearnedWorld": "world",
     "SafetyDecoder": "world",

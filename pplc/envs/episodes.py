@@ -12,12 +12,13 @@ alone, never on its neighbours in the batch.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 
 from pplc.envs.action import ActionMap
+from pplc.envs.options import ENV_KEYWORDS, TrainingOptions, WorldOptions
 from pplc.envs.world import LearnedWorld
 
 #: Keys of a step's info (each an array over the batch; ``violations`` and ``safety_channels`` (N, 5)).
@@ -37,32 +38,36 @@ RESET_INFO = ("start_row", "setpoint_m_min", "concentration", "safety_channels")
 
 @dataclass(frozen=True)
 class EpisodeOptions:
-    """How an episode runs (source Table 4 and §5.3; the last two are beyond the source, off by default).
+    """How an episode runs: its ``horizon`` (steps, truncated after; Table 4: 500), the ``world`` it
+    runs in and the ``training`` options of its reward (:mod:`pplc.envs.options` declares both).
 
-    - ``horizon``: steps per episode (truncated after; Table 4: 500).
-    - ``transition_noise``: the random transition noise of §5.3, Gaussian with
-      the model's per-code ``residual_std`` times this factor (0: deterministic).
-    - ``sample_member``: the next code from one ensemble member drawn per step
-      (as MBPO/MOPO do) instead of the ensemble mean.
-    - ``uncertainty_penalty``: λ of MOPO, reward minus λ × the ensemble spread.
-    - ``halt_on_uncertainty``: terminate (MOReL) once the spread exceeds the
-      largest spread of the held-out one-step predictions
-      (:attr:`LearnedWorld.max_heldout_spread`).
+    ``world.bounded`` and the rate limit are applied by the world and its
+    :class:`ActionMap`; they are here so that the options say what the episodes run in.
     """
 
     horizon: int = 500
-    transition_noise: float = 1.0
-    sample_member: bool = False
-    uncertainty_penalty: float = 0.0
-    halt_on_uncertainty: bool = False
+    world: WorldOptions = field(default_factory=WorldOptions)
+    training: TrainingOptions = field(default_factory=TrainingOptions)
 
     def __post_init__(self):
         if int(self.horizon) != self.horizon or self.horizon < 1:
             raise ValueError(f"horizon must be a positive integer, got {self.horizon!r}")
-        if not self.transition_noise >= 0:
-            raise ValueError(f"transition_noise must be >= 0, got {self.transition_noise!r}")
-        if not self.uncertainty_penalty >= 0:
-            raise ValueError(f"uncertainty_penalty must be >= 0, got {self.uncertainty_penalty!r}")
+
+    @classmethod
+    def from_keywords(cls, horizon: int, keywords: dict, bounded: bool | None = None) -> EpisodeOptions:
+        """The options of an env constructor's keywords (:data:`~pplc.envs.options.ENV_KEYWORDS`),
+        in a world bounded as ``bounded`` (the world's own)."""
+        unknown = [k for k in keywords if k not in ENV_KEYWORDS]
+        if unknown:
+            raise TypeError(
+                f"unknown option(s) {', '.join(map(repr, unknown))} of the learned env; "
+                f"its options: horizon, {', '.join(ENV_KEYWORDS)}"
+            )
+        world = WorldOptions(
+            bounded=bounded, **{k: v for k, v in keywords.items() if k in WorldOptions.names()}
+        )
+        training = TrainingOptions(**{k: v for k, v in keywords.items() if k in TrainingOptions.names()})
+        return cls(horizon, world, training)
 
 
 class EpisodeBatch:
@@ -76,11 +81,11 @@ class EpisodeBatch:
     def __init__(self, world: LearnedWorld, n: int, options: EpisodeOptions, action_map: ActionMap):
         self.world, self.n, self.options, self.action_map = world, int(n), options, action_map
         model = world.model
-        if options.sample_member and model.ensemble_size < 2:
+        if options.world.sample_member and model.ensemble_size < 2:
             raise ValueError("sample_member needs an ensemble (K > 1)")
         # MOReL's threshold, from the held-out codes; computed here once so a step never waits for it
-        self.halt_spread = world.max_heldout_spread if options.halt_on_uncertainty else np.inf
-        self.noise_std = options.transition_noise * world.residual_std
+        self.halt_spread = world.max_heldout_spread if options.training.halt_on_uncertainty else np.inf
+        self.noise_std = options.world.transition_noise * world.residual_std
         self.history = torch.zeros(self.n, world.window, world.code_dim)
         self.setpoint = np.zeros(self.n)
         self.decoded = np.zeros((self.n, len(world.spec.channels) + 1))  # safety channels, target
@@ -123,7 +128,7 @@ class EpisodeBatch:
         training range); the reward is eq. 15 on the decoded safety channels
         of the last and the next code.
         """
-        world, opt, n = self.world, self.options, self.n
+        world, opt, n = self.world, self.options.world, self.n
         actions = np.asarray(actions, dtype=np.float64).reshape(n)
         if not np.isfinite(actions).all():
             raise ValueError(f"actions must be finite, got {actions}")
@@ -147,7 +152,7 @@ class EpisodeBatch:
             self.history = torch.cat([self.history[:, 1:], nxt[:, None]], dim=1)
             decoded = world.decoder(nxt)
         parts = world.spec.evaluate(self.decoded[:, :-1], decoded[:, :-1])  # eq. 14-19
-        penalty = opt.uncertainty_penalty * spread
+        penalty = self.options.training.uncertainty_penalty * spread
         self.decoded, self.setpoint = decoded, setpoint
         self.t += 1
         info = {
@@ -161,5 +166,5 @@ class EpisodeBatch:
             "safety_channels": decoded[:, :-1].copy(),
         }
         terminated = spread > self.halt_spread
-        truncated = self.t >= opt.horizon
+        truncated = self.t >= self.options.horizon
         return self.observe(), parts["reward"] - penalty, terminated, truncated, info

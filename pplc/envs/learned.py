@@ -66,7 +66,10 @@ class LearnedDredgerEnv(gym.Env):
 
     ``LearnedDredgerEnv(results)`` loads the world from a results root;
     ``LearnedDredgerEnv(world=w)`` shares a loaded :class:`LearnedWorld`
-    between environments. ``reset(seed=s)`` seeds everything (the start
+    between environments. The options are keywords: ``horizon`` and those of
+    :mod:`pplc.envs.options` (:class:`~pplc.envs.options.WorldOptions`' but
+    ``bounded``, the world's own, and :class:`~pplc.envs.options.TrainingOptions`');
+    an unknown one is a ``TypeError``. ``reset(seed=s)`` seeds everything (the start
     window, the transition noise, the member draws): the same seed and actions
     give the same trajectory. ``reset(options={"start_row": t})`` starts from
     the window ending at codes row ``t`` instead of a drawn one.
@@ -81,18 +84,12 @@ class LearnedDredgerEnv(gym.Env):
         world: LearnedWorld | None = None,
         arch: str = "improved",
         horizon: int = 500,
-        transition_noise: float = 1.0,
-        sample_member: bool = False,
-        uncertainty_penalty: float = 0.0,
-        halt_on_uncertainty: bool = False,
-        rate_limit_m_min_per_s: float | None = None,
-        rate_limit_percentile: float = 99.0,
+        **options,
     ):
         self.world = resolve_world(results, world, arch)
-        self.options = EpisodeOptions(
-            horizon, transition_noise, sample_member, uncertainty_penalty, halt_on_uncertainty
-        )
-        self.action_map = self.world.action_map(rate_limit_m_min_per_s, rate_limit_percentile)
+        self.options = EpisodeOptions.from_keywords(horizon, options, self.world.bounded)
+        opt = self.options.world
+        self.action_map = self.world.action_map(opt.rate_limit_m_min_per_s, opt.rate_limit_percentile)
         self._episode = EpisodeBatch(self.world, 1, self.options, self.action_map)
         n_obs = self.world.window * self.world.code_dim
         self.observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)

@@ -75,21 +75,15 @@ class LearnedDredgerVectorEnv(VectorEnv):
         world: LearnedWorld | None = None,
         arch: str = "improved",
         horizon: int = 500,
-        transition_noise: float = 1.0,
-        sample_member: bool = False,
-        uncertainty_penalty: float = 0.0,
-        halt_on_uncertainty: bool = False,
-        rate_limit_m_min_per_s: float | None = None,
-        rate_limit_percentile: float = 99.0,
+        **options,
     ):
         if int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         self.num_envs = int(num_envs)
         self.world = resolve_world(results, world, arch)
-        self.options = EpisodeOptions(
-            horizon, transition_noise, sample_member, uncertainty_penalty, halt_on_uncertainty
-        )
-        self.action_map = self.world.action_map(rate_limit_m_min_per_s, rate_limit_percentile)
+        self.options = EpisodeOptions.from_keywords(horizon, options, self.world.bounded)
+        opt = self.options.world
+        self.action_map = self.world.action_map(opt.rate_limit_m_min_per_s, opt.rate_limit_percentile)
         self._episodes = EpisodeBatch(self.world, self.num_envs, self.options, self.action_map)
         n_obs = self.world.window * self.world.code_dim
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (n_obs,), np.float32)

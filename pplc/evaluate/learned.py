@@ -11,7 +11,7 @@ last reset or step info (the decoded safety channels and concentration and
 the setpoint in force). What each controller gets:
 
 - the operator: its logged setpoints from each start row on
-  (:func:`pplc.agents.fixed_starts.operator_actions`);
+  (:func:`pplc.envs.starts.operator_actions`);
 - a learned policy: its deterministic actor on ``obs``;
 - a controller on rows (the PI loop): a row of the decoded channels by name,
   the only physical readings the learned world has.
@@ -85,7 +85,7 @@ def policy_act(actor) -> Act:
 
 def operator_act(world, action_map, starts) -> Act:
     """The operator's logged setpoints from each start row on, as actions."""
-    from pplc.agents.fixed_starts import operator_actions
+    from pplc.envs.starts import operator_actions
 
     logged = operator_actions(world, action_map, np.asarray(starts))
     return lambda k, obs, info: logged(k, obs)

@@ -38,7 +38,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import WORLD_INPUTS, load_world
+from pplc.envs.inputs import WORLD_INPUTS, load_world
+from pplc.envs.options import WorldOptions
 from pplc.evaluate.stage import Params as EvaluateParams
 from pplc.evaluate.stage import rollouts_frame
 from pplc.io import UserInputError, read_json, write_parquet
@@ -70,7 +71,7 @@ class Params(EvaluateParams):
 
 def heldout_starts(world, horizon: int, n: int) -> np.ndarray:
     """Up to ``n`` evenly spaced test rows ending a window in one run, dredging, ``horizon`` rows left."""
-    from pplc.agents.fixed_starts import fixed_starts
+    from pplc.envs.starts import fixed_starts
 
     try:
         return fixed_starts(world, horizon, n, split="test")
@@ -94,13 +95,8 @@ def plant_second(world, rows) -> np.ndarray:
 
 
 def env_kwargs(params) -> dict:
-    """The learned env's settings, as the agents trained."""
-    return dict(
-        transition_noise=params.transition_noise,
-        sample_member=params.sample_member,
-        rate_limit_m_min_per_s=params.rate_limit_m_min_per_s,
-        rate_limit_percentile=params.rate_limit_percentile,
-    )
+    """The learned env's settings, as the agents trained: the world's options (not the training's)."""
+    return WorldOptions.of(params).env_kwargs()
 
 
 GUARD_SUFFIX = "+guard"

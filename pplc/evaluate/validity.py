@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.agents.stage import WORLD_INPUTS
+from pplc.envs.inputs import WORLD_INPUTS
 from pplc.evaluate.plant import PlantStart, truth
 from pplc.evaluate.stage import Params
 from pplc.io import read_json, save_figure, write_csv
@@ -195,7 +195,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     """Stage ``evaluate-validity``: the step responses from the evaluation's starts, learned vs plant."""
     import torch
 
-    from pplc.agents.stage import load_world
+    from pplc.envs.inputs import load_world
     from pplc.envs.vector import LearnedDredgerVectorEnv
     from pplc.evaluate import figures
     from pplc.evaluate.plant import replay

@@ -142,7 +142,7 @@ class Transitions:
             yield np.arange(start, end), np.arange(start, end - 1)
 
     def policy_fields(self) -> dict:
-        """What a ``policy.pt`` carries besides its actor (:mod:`pplc.agents.stage`'s keys)."""
+        """What a ``policy.pt`` carries besides its actor (:mod:`pplc.envs.policy`'s keys)."""
         import torch
 
         m = self.meta

@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pplc.config import shared
+from pplc.envs.options import option
 from pplc.io import write_json
-from pplc.params import param
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
@@ -32,12 +32,9 @@ class Params:
     """The learned env's observation window and action map, as the agents' (no keys of its own)."""
 
     window: int = shared("window")
-    rate_limit_m_min_per_s: float | None = param(
-        None, "As the agents' env.", exclusive_minimum=0, config="agents.rate_limit_m_min_per_s"
-    )
-    rate_limit_percentile: float = param(
-        99.0, "As the agents' env.", exclusive_minimum=0, maximum=100, config="agents.rate_limit_percentile"
-    )
+    # the rate limit of the agents' env (pplc.envs.options.WorldOptions)
+    rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")
+    rate_limit_percentile: float = option("rate_limit_percentile")
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:

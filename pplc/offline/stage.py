@@ -6,7 +6,7 @@ another in one job (:func:`pplc.offline.agent.train`), each from its own
 ``d3rlpy.seed``.
 
 Writes per seed ``seed{s}/policy.pt`` in the format of
-:mod:`pplc.agents.stage` (``pplc.policy``: the actor as a ReLU MLP + tanh
+:mod:`pplc.envs.policy` (``pplc.policy``: the actor as a ReLU MLP + tanh
 state dict, the observation window and statistics, the action map and rate
 limit of the learned env), so :func:`pplc.controller.policy.load_policy` and
 :meth:`pplc.controller.Controller.for_policies` wrap it unchanged;
@@ -64,7 +64,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     """Stage ``offline-agent`` ``{algo}`` (see the module docstring)."""
     import torch
 
-    from pplc.agents.stage import POLICY_FORMAT, POLICY_FORMAT_VERSION
+    from pplc.envs.policy import POLICY_FORMAT, POLICY_FORMAT_VERSION
     from pplc.offline.agent import import_d3rlpy, train
     from pplc.offline.data import Transitions
 
