@@ -287,8 +287,20 @@ def test_smoke_evaluation_compares_every_controller_on_the_learned_env_and_the_p
     cells = set(zip(s["controller"], s["env"], s["horizon_s"]))
     for ctrl in ("operator", "pi", "ddpg", "td3", "td3bc", "iql"):
         assert {(ctrl, "learned", 100), (ctrl, "plant", 100), (ctrl, "plant", 200)} <= cells
+    # the guarded rows (evaluate.guarded: pi, td3) are judged on the plant only
+    for ctrl in ("pi+guard", "td3+guard"):
+        assert {(ctrl, "plant", 100), (ctrl, "plant", 200)} <= cells and (ctrl, "learned", 100) not in cells
     pooled = s[(s["seed"] == -1) & (s["metric"] == "production_m3_h")]
-    n_starts = {"operator": 3, "pi": 3, "ddpg": 6, "td3": 6, "td3bc": 3, "iql": 3}
+    n_starts = {
+        "operator": 3,
+        "pi": 3,
+        "ddpg": 6,
+        "td3": 6,
+        "td3bc": 3,
+        "iql": 3,
+        "pi+guard": 3,
+        "td3+guard": 6,
+    }
     assert (pooled["n"] == pooled["controller"].map(n_starts)).all()
     assert {"production_per_swing_h_m3_h", "violation_s_any", "alarm_s_vacuum", "share_at_goal"} <= set(
         s["metric"]
@@ -296,7 +308,10 @@ def test_smoke_evaluation_compares_every_controller_on_the_learned_env_and_the_p
     assert ((s["lo"] <= s["mean"] + 1e-9) & (s["mean"] <= s["hi"] + 1e-9) | s["mean"].isna()).all()
     rollouts = pd.read_parquet(root / "eval" / "rollouts.parquet")
     plant = rollouts[rollouts["env"] == "plant"]
-    assert len(plant) == 8 * 3 * 200 and plant["setpoint_m_min"].between(0, 25).all()
+    assert len(plant) == 11 * 3 * 200 and plant["setpoint_m_min"].between(0, 25).all()
+    # the guard's line model was fitted on the smoke logs and measured on their test split
+    forecast = json.loads((root / "forecast" / "metrics.json").read_text())
+    assert forecast["memory_s"] in (60, 120, 240) and "test" in forecast
     # the same three starts for everyone, on both environments
     assert rollouts.groupby(["controller", "env"], observed=True)["start"].nunique().eq(3).all()
     validity = pd.read_csv(root / "eval" / "validity.csv")
@@ -402,3 +417,24 @@ def test_limits_vs_plant_script_judges_the_stage_views_against_the_plant_state(s
     )
     assert bad.returncode == 2 and "raw/logs.parquet" in bad.stderr and "Traceback" not in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
+
+
+def test_validation_starts_script_runs_controllers_on_the_training_split(smoke_run, tmp_path):
+    """scripts/validation_starts.py: plant starts on the training split, guarded and bare, one row each."""
+    root, _ = smoke_run
+    script = ROOT / "scripts" / "validation_starts.py"
+    out = tmp_path / "val.csv"
+    cmd = [sys.executable, str(script), "--results", str(root), "--starts", "2", "--horizon-s", "300"]
+    done = subprocess.run(
+        [*cmd, "--controllers", "operator,pi+guard,td3:0+guard", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    rows = pd.read_csv(out)
+    assert len(rows) == 6 and set(rows["controller"]) == {"operator", "pi+guard", "td3:0+guard"}
+    train_end = 0.8 * len(pd.read_parquet(root / "raw" / "logs.parquet", columns=["timestamp"]))
+    assert (rows["start"] + 300 < train_end).all()  # never the held-out split
+    bad = subprocess.run(
+        [*cmd, "--controllers", "operator+guard"], capture_output=True, text=True, timeout=300
+    )
+    assert bad.returncode == 2 and "cannot be guarded" in bad.stderr and "Traceback" not in bad.stderr
