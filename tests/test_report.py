@@ -41,6 +41,7 @@ REPORT_FIGURES = {
     "eval/fig13_plant.png": "6 Evaluation",
     "eval/production_violations.png": "6 Evaluation",
     "eval/validity.png": "6 Evaluation",
+    "eval/hour_plant.png": "6 Evaluation",
 }
 
 
@@ -139,7 +140,12 @@ def fake_run(root: Path, plant: bool = True, seed_label="-1", worst: bool = True
         (root / "benchmarks" / f"{job}.tsv").write_text(f"s\th:m:s\tmax_rss\n{s}\t0:00:00\t100\n")
     _json(root / "pi/controller.json", {})  # only so that the evaluate job's inputs resolve
     for rel in REPORT_FIGURES:
-        if plant or rel not in ("raw/fig9.png", "eval/fig13_plant.png", "eval/validity.png"):
+        if plant or rel not in (
+            "raw/fig9.png",
+            "eval/fig13_plant.png",
+            "eval/validity.png",
+            "eval/hour_plant.png",
+        ):
             _png(root / rel, rel)
     return root
 

@@ -14,7 +14,9 @@ three kinds of job:
 
 This stage writes ``summary.csv``, ``rollouts.parquet`` (every second of
 every rollout, float32) and the figures ``fig13_learned.png``,
-``fig13_plant.png`` and ``production_violations.png``. ``summary.csv`` is
+``fig13_plant.png``, ``production_violations.png`` and, on the plant,
+``hour_plant.png`` (one start over the long horizon:
+:func:`~pplc.evaluate.figures.plot_hour_plant`). ``summary.csv`` is
 long: controller, seed (−1: pooled or none), env, horizon_s, metric, mean,
 lo, hi, n, worst_seed, worst. ``lo``–``hi`` is a 95 % percentile bootstrap
 of the mean: over starts for one seed's row and for a controller without
@@ -37,6 +39,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pplc.envs.options import option
 from pplc.evaluate.trajectory import ARRAYS, interval, measure, seeds_interval, worse_when_higher
 from pplc.io import UserInputError, save_figure, write_csv, write_parquet
 from pplc.params import param, section
@@ -66,21 +69,12 @@ class Params:
         "Discharge pipe diameter for eq. 1 in the learned env; null: the plant's (unknown for own logs).",
         exclusive_minimum=0,
     )
-    transition_noise: float = param(
-        1.0, "The learned env's transition noise, as the agents trained.", config="agents.transition_noise"
-    )
-    sample_member: bool = param(False, "As the agents trained.", config="agents.sample_member")
-    bounded: bool | None = param(None, "As the agents trained.", config="agents.bounded")
-    rate_limit_m_min_per_s: float | None = param(
-        None, "As the agents trained.", exclusive_minimum=0, config="agents.rate_limit_m_min_per_s"
-    )
-    rate_limit_percentile: float = param(
-        99.0,
-        "As the agents trained.",
-        exclusive_minimum=0,
-        maximum=100,
-        config="agents.rate_limit_percentile",
-    )
+    # the learned world, as the agents trained in it (pplc.envs.options.WorldOptions)
+    transition_noise: float = option("transition_noise")
+    sample_member: bool = option("sample_member")
+    bounded: bool | None = option("bounded")
+    rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")
+    rate_limit_percentile: float = option("rate_limit_percentile")
     plant: PlantParams = section(PlantParams, "The embedded dredger (the plant: section).", config="plant")
     threads: int = param(
         1,
@@ -263,7 +257,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     horizons = {"learned": [params.horizon_s], "plant": sorted({params.horizon_s, params.long_horizon_s})}
     summary = summarise(trajectories, spec, horizons)
     write_csv(outdir / "summary.csv", summary)
-    write_parquet(outdir / "rollouts.parquet", rollouts_frame(trajectories, list(spec.concerns)))
+    frame = rollouts_frame(trajectories, list(spec.concerns))
+    write_parquet(outdir / "rollouts.parquet", frame)
     artifacts = [outdir / "summary.csv"]
     first = int(starts[0])
     shown = _one_start(trajectories, first)
@@ -279,6 +274,10 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         figures.plot_production_violations(summary, "plant" if on_plant else "learned"),
     )
     artifacts.append(outdir / "production_violations.png")
+    hour = figures.plot_hour_plant(frame, spec) if on_plant else None
+    if hour is not None:
+        save_figure(outdir / "hour_plant.png", hour)
+        artifacts.append(outdir / "hour_plant.png")
     metrics = _headline(summary, log)
     metrics["wall_seconds"] = time.perf_counter() - t_start
     return StageResult(metrics=metrics, params={"starts": starts}, artifacts=artifacts)

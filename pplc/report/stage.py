@@ -26,6 +26,10 @@ FIGURES = {
     "eval/fig13_learned.png": ("headline", "Fig. 13, in the learned dredger"),
     "eval/fig13_plant.png": ("headline", "Fig. 13, in the plant (ground truth)"),
     "eval/production_violations.png": ("headline", "Production against violation seconds"),
+    "eval/hour_plant.png": (
+        "headline",
+        "One start over the hour on the plant: operator, TD3 and TD3 with the guard",
+    ),
     "eval/validity.png": ("validity", "The learned dredger's response against the plant's"),
     "screen/fig10.png": ("screen", "Fig. 10, Pearson and MIC of every channel"),
     "sdae/reconstruction.png": ("sdae", "Held-out reconstruction, SDAE against PCA"),

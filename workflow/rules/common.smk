@@ -44,7 +44,9 @@ PI_POLICY_ALGO = "ddpg" if "ddpg" in ALGOS else ALGOS[0]
 EVAL_CONTROLLERS = ["operator", "pi", *ALGOS, *OFFLINE_ALGOS]
 # Controllers also run inside the predictive guard (NAME+guard), on the plant only.
 GUARDED = [
-    f"{c}+guard" for c in config["evaluate"]["guarded"] if USE_PLANT and c in EVAL_CONTROLLERS[1:]
+    f"{c}+guard"
+    for c in config["evaluate"]["guarded"]
+    if USE_PLANT and c in EVAL_CONTROLLERS[1:]
 ]
 EVAL_CONTROLLERS += GUARDED
 LAST_AGENT = "td3" if "td3" in ALGOS else ALGOS[-1]

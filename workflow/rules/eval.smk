@@ -158,7 +158,7 @@ rule evaluate_validity:
 
 
 def eval_plant_outputs():
-    """Fig. 13 on the plant: only when the logs are the plant's."""
+    """Fig. 13 and one start's hour on the plant: only when the logs are the plant's."""
     if not USE_PLANT:
         return {}
     return {
@@ -166,6 +166,11 @@ def eval_plant_outputs():
             out("eval/fig13_plant.png"),
             category="6 Evaluation",
             caption="../report/fig13_plant.rst",
+        ),
+        "hour_plant": report(
+            out("eval/hour_plant.png"),
+            category="6 Evaluation",
+            caption="../report/hour_plant.rst",
         ),
     }
 
