@@ -77,11 +77,7 @@ def _inputs(root: Path, replay: bool = True) -> dict[str, Path]:
 # --------------------------------------------------------------------------- the statistics
 
 
-def preceding_mean(x, window: int) -> np.ndarray:
-    """``out[t]``: the mean of ``x[t - window : t]``, the ``window`` seconds before ``t``; NaN where fewer."""
-    from pplc.evaluate.figures import trailing_mean
-
-    return trailing_mean(x, window)
+from pplc.evaluate.figures import preceding_mean  # noqa: E402  (one definition, shared with the figure)
 
 
 def features(setpoint, cv, transit_s: int = TRANSIT_S, windows=WINDOWS_S) -> dict[str, np.ndarray]:

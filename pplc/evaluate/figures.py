@@ -205,15 +205,12 @@ def _spans(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(edges[::2], edges[1::2]))
 
 
-def trailing_mean(x: np.ndarray, window: int) -> np.ndarray:
+def preceding_mean(x: np.ndarray, window: int) -> np.ndarray:
     """``out[t]``: the mean of ``x[t - window : t]``, the ``window`` values before ``t``; NaN where fewer."""
+    from pplc.runs import window_mean
+
     x = np.asarray(x, dtype=float)
-    out = np.full(len(x), np.nan)
-    if window < 1 or len(x) < window:
-        return out
-    c = np.concatenate([[0.0], np.cumsum(x)])
-    out[window:] = (c[window:-1] - c[: len(x) - window]) / window
-    return out
+    return window_mean(x, np.zeros(len(x), dtype=np.int64), np.arange(len(x)) - int(window), window)
 
 
 def plot_hour_plant(frame: pd.DataFrame, spec, transit_s: int = LINE_TRANSIT_S):
@@ -258,7 +255,7 @@ def plot_hour_plant(frame: pd.DataFrame, spec, transit_s: int = LINE_TRANSIT_S):
                 )
             for a, _ in _spans(blocked):
                 ax.axvline(t_min[a], color=color, ls=":", lw=1.8, label="line blocked (dotted)")
-        axes[1].plot(t_min, trailing_mean(cv, transit_s), color=color, lw=2.2)
+        axes[1].plot(t_min, preceding_mean(cv, transit_s), color=color, lw=2.2)
         velocity = series[2]
         top = max(top, float(np.nanmax(velocity)))
         if (velocity < floor).any():
