@@ -43,6 +43,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pplc.evaluate.figures import preceding_mean
 from pplc.io import UserInputError, write_json
 
 WINDOWS_S = (60, 300)  # the setpoint's preceding means
@@ -75,9 +76,6 @@ def _inputs(root: Path, replay: bool = True) -> dict[str, Path]:
 
 
 # --------------------------------------------------------------------------- the statistics
-
-
-from pplc.evaluate.figures import preceding_mean  # noqa: E402  (one definition, shared with the figure)
 
 
 def features(setpoint, cv, transit_s: int = TRANSIT_S, windows=WINDOWS_S) -> dict[str, np.ndarray]:
