@@ -199,6 +199,8 @@ def test_it_caps_where_the_line_will_fill_and_never_raises(fitted):
         cv = cv + (TRUE.offset + TRUE.gain * g - cv) / TRUE.tau_s
     acted = [r for r in reasons if r.startswith("guard:")]
     assert acted and guard.seconds_acted == len(acted) and guard.interventions >= 1
+    # the history holds the setpoint in force at each row: the output for the row before, capped
+    assert guard.state._recent(guard.state._s, 2).tolist() == out_guard[-3:-1]
     assert "velocity" in acted[0]
     assert max(out_guard[600:]) < max(out_bare[600:])
 

@@ -142,16 +142,18 @@ class PredictiveGuard:
         self.inner.observe(row)
         self._push_row(row)
 
+    # A row shows the dredger after a second under the setpoint put out for the row before: that
+    # setpoint (the previous output, which the guard made the controller's own) goes into the history.
     def act_array(self, values, t) -> tuple[float, str]:
         previous = self.inner.actuator.previous
         setpoint, reason = self.inner.act_array(values, t)
-        self._push_array(values, setpoint)
+        self._push_array(values, previous)
         return self._cap(setpoint, reason, previous)
 
     def act(self, row) -> tuple[float, str]:
         previous = self.inner.actuator.previous
         setpoint, reason = self.inner.act(row)
-        self._push_row(row, setpoint)
+        self._push_row(row, previous)
         return self._cap(setpoint, reason, previous)
 
     # ---- the guard --------------------------------------------------------------------
@@ -174,7 +176,7 @@ class PredictiveGuard:
         self._push(np.array(values), setpoint)
 
     def _push(self, got: np.ndarray, setpoint: float | None) -> None:
-        # the setpoint in force: the controller's output when acting, else its actuator's (the operator's)
+        # the setpoint in force; None: the controller's actuator's (the operator's lever, or the take-over)
         sp = setpoint if setpoint is not None else self.inner.actuator.previous
         self.state.push(got[0], math.nan if sp is None else float(sp), got[1:])
 
