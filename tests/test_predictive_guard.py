@@ -173,9 +173,14 @@ def _guarded(model, spec, velocity_threshold=None):
     return PredictiveGuard(inner, model, thresholds, min_rows=60)
 
 
+_JITTER = np.random.default_rng(3)
+
+
 def _row(cv, u, vel, t):
-    return {"cv_pct": cv, "swing_m_min": u, "density_t_m3": 1.2, "cutter_a": 120.0, "pump_a": 150.0,
-            "vacuum_kpa": 40.0, "velocity_m_s": vel, "timestamp": float(t)}  # fmt: skip
+    j = _JITTER.normal(0, 1e-4, 4)  # live sensors: never stuck
+    return {"cv_pct": cv, "swing_m_min": u, "density_t_m3": 1.2 + j[0], "cutter_a": 120.0 + j[1],
+            "pump_a": 150.0 + j[2], "vacuum_kpa": 40.0 + j[3], "velocity_m_s": vel,
+            "timestamp": float(t)}  # fmt: skip
 
 
 def test_it_caps_where_the_line_will_fill_and_never_raises(fitted):
@@ -200,7 +205,7 @@ def test_it_caps_where_the_line_will_fill_and_never_raises(fitted):
     acted = [r for r in reasons if r.startswith("guard:")]
     assert acted and guard.seconds_acted == len(acted) and guard.interventions >= 1
     # the history holds the setpoint in force at each row: the output for the row before, capped
-    assert guard.state._recent(guard.state._s, 2).tolist() == out_guard[-3:-1]
+    assert guard.state._recent(guard.state._s, 300).tolist() == out_guard[-301:-1]
     assert "velocity" in acted[0]
     assert max(out_guard[600:]) < max(out_bare[600:])
 
