@@ -350,6 +350,7 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "offline_dataset",
         "offline_agent",
         "pi",
+        "forecast",
         "evaluate_rollouts",
         "evaluate_validity",
         "evaluate",
