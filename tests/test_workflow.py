@@ -368,7 +368,8 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
             )
     eval_runs = [r for r in runs if r.data.tags.get("rule") == "evaluate_rollouts"]
     controllers = sorted(r.data.tags["wildcard.controller"] for r in eval_runs)
-    assert controllers == ["ddpg", "iql", "operator", "pi", "td3", "td3bc"]  # one job per controller
+    one_job_each = ["ddpg", "iql", "operator", "pi", "pi+guard", "td3", "td3+guard", "td3bc"]
+    assert controllers == one_job_each
     arch_runs = [r for r in runs if r.data.tags.get("rule") == "dynamics"]
     assert sorted(r.data.tags["wildcard.arch"] for r in arch_runs) == ["conventional", "improved"]
     for r in arch_runs:  # the same metric names, so MLflow's compare view lines them up
