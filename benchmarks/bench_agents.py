@@ -11,7 +11,7 @@ one update (after a short warm-up of random actions that is not timed):
    ``policy_delay=5``, ``learning_starts`` = the warm-up): env steps + updates
    per second;
 2. ours, the same algorithm (PER and the softmax target off), one seed;
-   the issue's target: at least 3x SB3;
+   the target: at least 3x SB3;
 3. ours, the full variant (PER + softmax target, M = 10), three seeds in one
    job: seed-steps per second; the target: at least 2,000.
 

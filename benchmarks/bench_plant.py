@@ -5,7 +5,7 @@ Run on one core:
     .venv/bin/python benchmarks/bench_plant.py            # seeds 0-3
     .venv/bin/python benchmarks/bench_plant.py --seeds 0-7 --json bench.json
 
-Measures (targets of issue 3): 12 h of logs in under 30 s on one core; the
+Measures (against the plant's speed targets): 12 h of logs in under 30 s on one core; the
 environment at more than 2,000 steps per second. Then the 12 h statistics
 per seed: alarm episodes per concern, blockages, stepping stops, anchor moves,
 normal-range shares and the Cv distribution.

@@ -9,7 +9,7 @@ Each ``--try`` is one setting of the ``sdae:`` keys (``key=value`` pairs, comma-
 setting, the ``sdae`` stage itself (``pplc.sdae.stage.run``) fits on the clean logs,
 the screened channels, the channel table and the reward spec under ``--results``,
 into a temporary folder, with the stage's seed and threads. The table shows the
-held-out scores that issue 14 sets targets for:
+held-out scores the SDAE's fidelity targets are set on:
 
 - the mean R² over every standardised channel (target 0.95), and over the channels that vary in the
   held-out rows (R² is undefined on a constant one: ``constant_held_out``),
