@@ -55,22 +55,20 @@ def make_controller(name: str, results: Path, forecast, spec, warmup: int, names
 
     base, guarded = (name[: -len("+guard")], True) if name.endswith("+guard") else (name, False)
 
-    def build(start):
-        if base == "operator":
-            return P.operator_controller(start), None
-        if base == "pi":
-            path = results / "pi/controller.json"
-            ctrl = PIController.load(path) if path.is_file() else PIController.fit_results(results)
-        else:
-            algo, seed = base.split(":")
-            ctrl = Controller.load(results, algo, int(seed))
+    if base == "operator":
         if guarded:
-            ctrl = PredictiveGuard(ctrl, forecast, spec.threshold)
-        return P.row_controller(ctrl, start, names, warmup), ctrl
-
-    if guarded and base == "operator":
-        raise UserInputError("the operator model is not a deployable controller: it cannot be guarded")
-    return build
+            raise UserInputError("the operator model is not a deployable controller: it cannot be guarded")
+        return lambda start: (P.operator_controller(start), None)
+    # loaded (or fitted) once; each start resets it, as the evaluation does
+    if base == "pi":
+        path = results / "pi/controller.json"
+        ctrl = PIController.load(path) if path.is_file() else PIController.fit_results(results)
+    else:
+        algo, seed = base.split(":")
+        ctrl = Controller.load(results, algo, int(seed))
+    if guarded:
+        ctrl = PredictiveGuard(ctrl, forecast, spec.threshold)
+    return lambda start: (P.row_controller(ctrl, start, names, warmup), ctrl)
 
 
 def main(argv=None) -> int:

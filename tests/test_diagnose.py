@@ -11,25 +11,9 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-
-from pplc.reward.spec import RewardSpec
+from test_evaluate import _spec
 
 SCRIPT = Path(__file__).resolve().parent.parent / "scripts" / "diagnose_violations.py"
-CONCERNS = ("density", "cutter_current", "pump_current", "vacuum", "velocity")
-
-
-def _spec() -> RewardSpec:
-    return RewardSpec(
-        channels=("rho", "ic", "ip", "vac", "vel"),
-        concerns=CONCERNS,
-        sides=("high", "high", "high", "high", "low"),
-        minimum=np.array([1.0, 0.0, 0.0, 0.0, 3.0]),
-        maximum=np.array([1.5, 200.0, 200.0, 100.0, 6.0]),
-        goal=np.array([1.3, 100.0, 150.0, 50.0, 4.8]),
-        threshold=np.array([1.45, 160.0, 180.0, 65.0, 4.4]),
-        alarm=np.array([1.5, 170.0, np.nan, 70.0, 4.2]),
-        safety_weight=1.0,
-    )
 
 
 def _rollout(name, seed, start, setpoint, cv, velocity, env="plant", density=1.2) -> pd.DataFrame:
