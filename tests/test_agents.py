@@ -431,6 +431,47 @@ def test_stored_transitions_follow_same_step_autoreset(monkeypatch):
     assert [d[1] for d in done] == [0, 0, 0, 1, 0, 0]  # the termination does not
 
 
+def test_a_decision_interval_holds_each_action_and_stores_one_transition_per_decision(monkeypatch):
+    stored, actions = [], []
+    original = ReplayBuffer.add
+
+    def spy(self, obs, act, rew, next_obs, done):
+        stored.append((obs[:, 0].tolist(), rew.tolist(), next_obs[:, 0].tolist()))
+        return original(self, obs, act, rew, next_obs, done)
+
+    class Logged(Counter):
+        def step(self, action):
+            actions.append(float(action[0]))
+            obs, _, term, trunc, info = super().step(action)
+            return obs, float(self.t), term, trunc, info  # reward: the second of the episode
+
+    monkeypatch.setattr(ReplayBuffer, "add", spy)
+    params = {"episodes": 2, "episode_steps": 6, "decision_s": 3, "warmup_steps": 100, "hidden": (4,)}
+    res = train(vec(Logged(horizon=6)), params, "ddpg", [0], log=quiet)
+    obs, rew, next_obs = zip(*stored)
+    assert [o[0] for o in obs] == [0, 3, 0, 3] and [n[0] for n in next_obs] == [3, 6, 3, 6]
+    assert [r[0] for r in rew] == [2.0, 5.0, 2.0, 5.0]  # the mean of seconds 1-3, then 4-6
+    assert actions[0:3] == [actions[0]] * 3 and actions[3:6] == [actions[3]] * 3
+    assert actions[0] != actions[3]  # a new (random warm-up) action per decision
+    assert res.curves["return"].tolist() == [21.0, 21.0]  # the curve sums the seconds
+    assert res.counters["env_steps"] == 12 and res.config["decision_s"] == 3
+    with pytest.raises(UserInputError, match="multiple of agents.decision_s"):
+        train(vec(Logged()), {**params, "episode_steps": 7}, "ddpg", [0], log=quiet)
+    with pytest.raises(RuntimeError, match="inside a decision interval"):
+        train(vec(Counter(horizon=6, stop=2)), params, "ddpg", [0], log=quiet)
+
+
+def test_held_asks_every_d_steps_and_repeats_in_between():
+    from pplc.envs.policy import decision_interval, held
+
+    calls = []
+    act = held(lambda k, obs: calls.append(k) or k, 4)
+    assert [act(k, None) for k in range(9)] == [0, 0, 0, 0, 4, 4, 4, 4, 8] and calls == [0, 4, 8]
+    plain = lambda k, obs: k  # noqa: E731
+    assert held(plain, 1) is plain
+    assert decision_interval({}) == 1 and decision_interval({"decision_s": 5}) == 5
+
+
 @pytest.mark.parametrize("algo", ["td3", "ddpg"])
 def test_it_learns_the_tracking_policy(algo):
     params = {**SMALL, "episodes": 40, "warmup_steps": 300, "hidden": (64, 64)}

@@ -200,6 +200,28 @@ def test_on_clean_rows_it_acts_as_the_policy_on_the_encoded_window(results, clea
     assert acted == len(clean) - WINDOW + 1
 
 
+def test_a_policy_with_a_decision_interval_is_asked_every_d_seconds(results, clean, tmp_path):
+    """decision_s = 3: the action of the plain controller at the last decision, held for 3 seconds."""
+    import shutil
+
+    root = tmp_path / "r"
+    shutil.copytree(results, root)
+    path = root / "agents/td3/seed0/policy.pt"
+    torch.save({**torch.load(path, weights_only=True), "decision_s": 3}, path)
+    plain, every3 = Controller.load(results), Controller.load(root)
+    assert every3.decision_s == 3 and plain.decision_s == 1
+    decided = []
+    for t, row in enumerate(rows_of(clean.iloc[:40])):
+        plain.act(row)
+        _, reason = every3.act(row)
+        if t >= WINDOW - 1:
+            assert reason == "ok"
+            if (t - WINDOW + 1) % 3 == 0:
+                decided.append(plain.last_action)
+            assert every3.last_action == decided[-1]
+    assert len(set(decided)) > 1
+
+
 def test_the_fast_path_gives_the_same_answers(results, clean):
     names = ["swing_m_min", *reversed(SDAE_CHANNELS), "unused"]
     a, b = Controller.load(results), Controller.load(results, channel_names=names)

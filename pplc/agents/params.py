@@ -41,6 +41,12 @@ class AgentParams:
     episode_steps: int = param(
         500, "Steps per episode (Table 4); every episode starts from a seeded reset.", minimum=1
     )
+    decision_s: int = param(
+        1,
+        "Seconds each action is held (the decision interval): one agent step is this many seconds of "
+        "the learned world, its reward their mean; gamma discounts per decision (Table 4: 1).",
+        minimum=1,
+    )
     batch_size: int = param(32, "Mini-batch of transitions per update (Table 4).", minimum=1)
     actor_lr: float = param(0.001, "Actor learning rate alpha (Table 4).", exclusive_minimum=0)
     critic_lr: float = param(0.002, "Critic learning rate beta (Table 4).", exclusive_minimum=0)
@@ -89,6 +95,13 @@ class AgentParams:
         minimum=1,
     )
     log_every: int = param(10, "Episodes between progress lines.", minimum=1)
+
+    def __post_init__(self):
+        if self.episode_steps % self.decision_s:
+            raise UserInputError(
+                f"agents.episode_steps ({self.episode_steps}) must be a multiple of "
+                f"agents.decision_s ({self.decision_s}): an episode is a whole number of decisions"
+            )
 
 
 @dataclass(frozen=True)

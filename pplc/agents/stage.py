@@ -45,7 +45,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     from pplc.agents.fixed_starts import fixed_start_scorer, summarise
     from pplc.agents.networks import policy_forward
     from pplc.agents.train import train
-    from pplc.envs.policy import POLICY_FORMAT, POLICY_FORMAT_VERSION
+    from pplc.envs.policy import POLICY_FORMAT, POLICY_FORMAT_VERSION, held
     from pplc.envs.vector import LearnedDredgerVectorEnv
 
     outdir, algo = Path(outdir), params.algo
@@ -56,7 +56,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     log(
         f"agent {algo}: seeds {seeds}, {params.episodes} episodes of {params.episode_steps} steps, "
         f"setpoint {action_map.low:g}-{action_map.high:g} m/min, "
-        f"rate limit {action_map.rate_limit:.3g} m/min/s"
+        f"rate limit {action_map.rate_limit:.3g} m/min/s, each action held {params.decision_s} s"
     )
     ckpt = Path(inputs["checkpoint"]) / "checkpoint.pt" if inputs.get("checkpoint") else None
     t0 = time.perf_counter()
@@ -76,7 +76,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         actor = result.actors[i]
 
         def act_for(starts, amap, actor=actor):
-            return lambda k, obs: policy_forward(actor, torch.as_tensor(obs)).numpy()
+            return held(lambda k, obs: policy_forward(actor, torch.as_tensor(obs)).numpy(), params.decision_s)
 
         fixed = summarise(score(act_for), concerns)
         curve = curves[curves["seed"] == s].drop(columns="seed").reset_index(drop=True)
@@ -120,6 +120,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
                 "high_m_min": action_map.high,
                 "rate_limit_m_min_per_s": action_map.rate_limit,
             },
+            "decision_s": int(params.decision_s),
         }
         with atomic_path(folder / "policy.pt") as tmp:
             torch.save(policy, tmp)

@@ -3,7 +3,11 @@
 Sub-env ``i`` of ``envs`` is seed ``i``'s world. Each step, every seed acts
 (random actions during the warm-up, then μ(s) plus exploration noise), the
 env steps all S at once, every seed stores its transition and every seed
-updates once (:class:`~pplc.agents.td3.Learner`). An *episode* is
+updates once (:class:`~pplc.agents.td3.Learner`). With a decision interval
+(``decision_s`` = d > 1) an agent step holds its action for d seconds of the
+world: the transition is (s_t, a_t, mean of the d rewards, s_{t+d}) and γ
+discounts per decision, so the horizon 1/(1−γ) counts decisions, d seconds
+each. The curves still count seconds (``env_steps``, the episode's sums). An *episode* is
 ``episode_steps`` steps from a reset seeded by (seed, episode): a termination
 inside it restarts that world (Gymnasium's ``SAME_STEP`` autoreset, the last
 transition bootstrapping from ``info["final_obs"]``) and is counted in the
@@ -277,7 +281,9 @@ def train(
     obs_dim, act_dim, low, high = _check_env(envs, n)
     episodes = int(total_episodes or cfg["episodes"])
     steps, batch, warmup = cfg["episode_steps"], cfg["batch_size"], cfg["warmup_steps"]
-    total_steps = episodes * steps
+    hold = cfg["decision_s"]
+    decisions = steps // hold  # agent steps per episode (AgentParams: a whole number)
+    total_steps = episodes * decisions
     every = checkpoint_every or params.checkpoint_every
     log_every = log_every or params.log_every
     key = _fingerprint(
@@ -321,28 +327,37 @@ def train(
 
         t0, updates0 = time.perf_counter(), learner.updates
         for episode in range(start, episodes):
-            draws = streams.draw(steps, act_dim, batch, noise_shape)
+            draws = streams.draw(decisions, act_dim, batch, noise_shape)
             obs_np, _ = envs.reset(seed=[derived_seed(s, _ENV, episode) for s in seeds])
             obs = torch.tensor(obs_np, dtype=torch.float32)
             stats.reset()
             with torch.inference_mode():  # no autograd anywhere: gradients are backpropagated by hand
-                for t in range(steps):
-                    step = episode * steps + t
+                for t in range(decisions):
+                    step = episode * decisions + t
                     if step < warmup:  # Alg. 1: random actions fill the buffer first
                         act = draws["random"][:, t]
                     else:  # a = clip(μ(s) + ε, −1, 1)
                         act = learner.act(obs, draws["explore"][:, t])
-                    next_np, rew, term, trunc, info = envs.step((mid + half * act).numpy().astype(act_dtype))
+                    env_act = (mid + half * act).numpy().astype(act_dtype)
+                    rew = np.zeros(n)
+                    for second in range(hold):  # the action held for the decision interval
+                        next_np, r, term, trunc, info = envs.step(env_act)
+                        term, trunc = np.asarray(term, bool), np.asarray(trunc, bool)
+                        stats.add(np.asarray(r), term, trunc, info)
+                        rew += np.asarray(r) / hold  # a decision's reward: the mean over its seconds
+                        if second < hold - 1 and (term | trunc).any():
+                            raise RuntimeError(
+                                "an episode ended inside a decision interval: a held action needs "
+                                "episodes that run whole decisions (no halt)"
+                            )
                     next_obs = torch.tensor(next_np, dtype=torch.float32)
-                    rew, term, trunc = np.asarray(rew), np.asarray(term, bool), np.asarray(trunc, bool)
                     rew_t = torch.from_numpy(rew.astype(np.float32))
                     term_t = torch.from_numpy(term.astype(np.float32))
                     # Alg. 1 line 12: store (s, a, r, s', terminated); s' of an ended episode is its final obs
                     final = _final_obs(next_obs, term | trunc, info)
                     learner.buffer.add(obs, act, rew_t, final, term_t)
-                    stats.add(rew, term, trunc, info)
                     obs = next_obs
-                    if step >= warmup:  # one update of every seed per env step
+                    if step >= warmup:  # one update of every seed per decision
                         beta = cfg["per_beta0"] + (1.0 - cfg["per_beta0"]) * min(1.0, step / total_steps)
                         noise = None if noise_shape is None else draws["noise"][:, t]
                         learner.update(draws["u"][:, t], noise, beta)

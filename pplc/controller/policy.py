@@ -10,7 +10,9 @@ codes (the policy file's window) → standardised by the policy's
 ``obs_mean``/``obs_std`` (as :meth:`pplc.envs.world.LearnedWorld.observe`) →
 the actor (:func:`pplc.agents.networks.policy_forward`'s arithmetic) →
 :class:`~pplc.envs.action.ActionMap` with the policy's range and rate limit
-from the previous setpoint.
+from the previous setpoint. A policy trained with a decision interval
+(``decision_s`` = d) is asked every d seconds of acting; its action (a target
+setpoint) is held in between while the rate limit moves towards it, as in training.
 
 Until ``window`` usable rows are in the history (warm-up), and while a
 dropout is bridged, it holds the setpoint; when a channel stays unusable it
@@ -32,7 +34,7 @@ from pplc.controller.dense import policy_actor, sdae_encoder
 from pplc.controller.files import results_file
 from pplc.controller.guard import Check, CleaningParams, RowGuard, Verdict
 from pplc.envs.action import ActionMap
-from pplc.envs.policy import POLICY_FORMAT
+from pplc.envs.policy import POLICY_FORMAT, decision_interval
 from pplc.io import UserInputError
 
 
@@ -86,6 +88,8 @@ class Controller(GuardedController):
         self._obs_mean = np.asarray(policy["obs_mean"], dtype=np.float32).reshape(1, -1)
         self._obs_std = np.asarray(policy["obs_std"], dtype=np.float32).reshape(1, -1)
         self.algo, self.seed = policy.get("algo"), policy.get("seed")
+        self.decision_s = decision_interval(policy)
+        self._since, self._held = 0, float("nan")  # seconds acted since the last decision, its action
         self._history = np.zeros((self.window, self.code_dim), dtype=np.float32)
         self._filled = 0
         self.last_action = float("nan")
@@ -203,6 +207,7 @@ class Controller(GuardedController):
     def _restart(self) -> None:
         self._filled = 0
         self.last_action = float("nan")
+        self._since, self._held = 0, float("nan")
 
     def encode(self, values: np.ndarray) -> np.ndarray:
         """The SDAE code (float32) of one repaired row, as ``SDAE.encode`` computes it."""
@@ -235,7 +240,10 @@ class Controller(GuardedController):
             return self.actuator.hold(), f"warm-up {self._filled}/{self.window}"
         if check.verdict is Verdict.HOLD:
             return self.actuator.hold(), check.reason
-        a = float(self.actor(self.observation())[0])
+        if self._since % self.decision_s == 0 or not np.isfinite(self._held):
+            self._held, self._since = float(self.actor(self.observation())[0]), 0
+        a = self._held
+        self._since += 1
         if not np.isfinite(a):
             return self.actuator.slow(), "slow: non-finite policy output"
         self.last_action = a

@@ -74,13 +74,14 @@ def rollout(envs, starts, noise_seeds, act: Act, horizon: int, pipe_diameter_m=N
     return out
 
 
-def policy_act(actor) -> Act:
-    """A learned policy's deterministic action on the observation."""
+def policy_act(actor, decision_s: int = 1) -> Act:
+    """A learned policy's deterministic action on the observation, held ``decision_s`` seconds."""
     import torch
 
     from pplc.agents.networks import policy_forward
+    from pplc.envs.policy import held
 
-    return lambda k, obs, info: policy_forward(actor, torch.as_tensor(obs)).numpy()
+    return held(lambda k, obs, info: policy_forward(actor, torch.as_tensor(obs)).numpy(), decision_s)
 
 
 def operator_act(world, action_map, starts) -> Act:

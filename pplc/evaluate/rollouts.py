@@ -40,6 +40,7 @@ import pandas as pd
 
 from pplc.envs.inputs import WORLD_INPUTS, load_world
 from pplc.envs.options import WorldOptions
+from pplc.envs.policy import decision_interval
 from pplc.evaluate.stage import Params as EvaluateParams
 from pplc.evaluate.stage import rollouts_frame
 from pplc.io import UserInputError, read_json, write_parquet
@@ -162,7 +163,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         elif name == "pi":
             act = learned.row_controller_act(_pi_factory(inputs), world, amap, n)
         else:
-            act = learned.policy_act(policy["actor"])
+            act = learned.policy_act(policy["actor"], decision_interval(policy))
         meta = {"controller": name, "seed": s, "env": "learned"}
         trajectories += learned.rollout(envs, starts, noise_seeds, act, params.horizon_s, diameter, meta)
     log(f"evaluate-rollouts {params.controller}: learned env done ({time.perf_counter() - t_start:.0f} s)")

@@ -594,6 +594,13 @@ properties:
         minimum: 1
         default: 500
         description: Steps per episode (Table 4); every episode starts from a seeded reset.
+      decision_s:
+        type: integer
+        minimum: 1
+        default: 1
+        description: 'Seconds each action is held (the decision interval): one agent step is this many
+          seconds of the learned world, its reward their mean; gamma discounts per decision (Table 4:
+          1).'
       batch_size:
         type: integer
         minimum: 1
