@@ -44,7 +44,7 @@ class AgentParams:
     decision_s: int = param(
         1,
         "Seconds each action is held (the decision interval): one agent step is this many seconds of "
-        "the learned world, its reward their mean; gamma discounts per decision (Table 4: 1).",
+        "the learned world, its reward their mean; gamma discounts per decision (the source: 1).",
         minimum=1,
     )
     batch_size: int = param(32, "Mini-batch of transitions per update (Table 4).", minimum=1)

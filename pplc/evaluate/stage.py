@@ -61,7 +61,7 @@ class Params:
         (0.7, 1.3), "Validity: the setpoint is stepped to these multiples of the one in force.", minimum=0
     )
     step_holds_s: tuple[int, ...] = param(
-        (60, 120, 300), "Validity: the step is compared after these many seconds.", minimum=2
+        (60, 120, 300, 600), "Validity: the step is compared after these many seconds.", minimum=2
     )
     step_average_s: int = param(10, "Validity: the change is the mean of the hold's last seconds.", minimum=1)
     pipe_diameter_m: float | None = param(

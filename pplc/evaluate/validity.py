@@ -3,7 +3,7 @@
 From each start, the swing-speed setpoint is stepped to ``factor`` times the
 one in force (0.7 and 1.3 by default) through the same rate limit, and held;
 from the same start it is also held where it is (factor 1, the baseline).
-After ``hold_s`` seconds (60, 120, 300), for the concentration and each
+After ``hold_s`` seconds (60, 120, 300, 600), for the concentration and each
 safety channel (the mean over the last ``average_s`` seconds of the hold):
 
 - the *change*: that mean minus the value at the start. Over minutes it is

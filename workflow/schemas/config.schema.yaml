@@ -599,7 +599,7 @@ properties:
         minimum: 1
         default: 1
         description: 'Seconds each action is held (the decision interval): one agent step is this many
-          seconds of the learned world, its reward their mean; gamma discounts per decision (Table 4:
+          seconds of the learned world, its reward their mean; gamma discounts per decision (the source:
           1).'
       batch_size:
         type: integer
@@ -1011,6 +1011,7 @@ properties:
         - 60
         - 120
         - 300
+        - 600
         description: 'Validity: the step is compared after these many seconds.'
       step_average_s:
         type: integer
