@@ -47,12 +47,10 @@ screen:
   max_drift: 1.0
   threads: 2
 
-# 14 codes, the target and the safety channels weighted 5× in eq. 8 (the source: 7 codes, plain loss,
-# `{code_dim: 7, focus_weight: 1, tail_weight: 0}`): the smallest code whose held-out mean R² and
-# reward-channel R² both meet their targets on the default logs (docs/fidelity.md).
-sdae:
-  code_dim: 14
-  focus_weight: 5
+# The defaults: 14 codes, the target and the safety channels weighted 5× in eq. 8 (the source: 7
+# codes, plain loss, `{code_dim: 7, focus_weight: 1, tail_weight: 0}`): the smallest code whose
+# held-out mean R² and reward-channel R² both meet their targets on the default logs (docs/fidelity.md).
+sdae: {}
 
 som: {}
 
@@ -73,9 +71,9 @@ dynamics:
 agents:
   seeds: [0, 1, 2]
   threads: 1
-  # keep the learned world's state within its training range: a 14-code world drifts out of it under
-  # exploration (docs/fidelity.md); the evaluation judges the agents in the same world
-  bounded: true
+  # by default the learned world's state is kept within its training range (`bounded`; the source:
+  # false): a 14-code world drifts out of it under exploration (docs/fidelity.md); the evaluation
+  # judges the agents in the same world
 
 # Offline RL baselines (docs/offline.md): d3rlpy's TD3+BC and IQL with their published defaults,
 # trained on the logged transitions only (the observation, action and reward of the learned env).

@@ -100,7 +100,7 @@ def test_validation_needs_no_file_of_the_repository(tmp_path):
     )
     assert res.returncode == 0, res.stderr
     where, code_dim = res.stdout.split()
-    assert where.startswith(str(tmp_path)) and code_dim == "7"
+    assert where.startswith(str(tmp_path)) and code_dim == "14"
 
 
 def test_the_learned_worlds_bound_reaches_the_agents_and_the_evaluation():
@@ -110,6 +110,7 @@ def test_the_learned_worlds_bound_reaches_the_agents_and_the_evaluation():
     config = validate_config({"agents": {"bounded": True}})
     for stage in ("agent", "agents-compare", "evaluate-rollouts", "evaluate-validity"):
         assert job_params(config, stage, algo="td3", controller="td3")["bounded"] is True, stage
-    assert job_params(validate_config({}), "evaluate-rollouts", controller="td3")["bounded"] is None
+    assert job_params(validate_config({}), "evaluate-rollouts", controller="td3")["bounded"] is True
+    assert job_params(validate_config({"agents": {"bounded": None}}), "agent", algo="td3")["bounded"] is None
     with pytest.raises(UserInputError, match="agents.bounded"):
         validate_config({"agents": {"bounded": "yes"}})

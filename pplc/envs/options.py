@@ -70,9 +70,10 @@ class WorldOptions(_Options):
         config="agents.sample_member",
     )
     bounded: bool | None = param(
-        None,
-        "Keep the learned env's state within its range in the training codes; null: only when the "
-        "SDAE carries channels beside its code (docs/fidelity.md).",
+        True,
+        "Keep the learned env's state within its range in the training codes (a 14-code world drifts "
+        "out of it under exploration; false: the source's); null: only when the SDAE carries channels "
+        "beside its code (docs/fidelity.md).",
         config="agents.bounded",
     )
     rate_limit_m_min_per_s: float | None = param(

@@ -64,7 +64,12 @@ class Params:
         minimum=1,
         min_items=1,
     )
-    code_dim: int = param(7, "Size of the code (the feature vector; 7 in the source).", minimum=1)
+    code_dim: int = param(
+        14,
+        "Size of the code (the feature vector; 7 in the source): the smallest whose held-out R² meets "
+        "its targets on the default logs (docs/fidelity.md).",
+        minimum=1,
+    )
     noise_std: float = param(
         0.1, "Gaussian corruption (standardised units) of the denoising training.", minimum=0
     )
@@ -77,7 +82,7 @@ class Params:
     lr: float = param(0.003, "Adam learning rate.", exclusive_minimum=0)
     weight_decay: float = param(1.0e-6, "Adam's L2 penalty.", minimum=0)
     focus_weight: float = param(
-        20.0,
+        5.0,
         "Weight in eq. 8 of the target and the reward's five safety channels, the others 1 "
         "(1: the source's plain loss).",
         exclusive_minimum=0,

@@ -231,8 +231,9 @@ properties:
       code_dim:
         type: integer
         minimum: 1
-        default: 7
-        description: Size of the code (the feature vector; 7 in the source).
+        default: 14
+        description: 'Size of the code (the feature vector; 7 in the source): the smallest whose held-out
+          R² meets its targets on the default logs (docs/fidelity.md).'
       noise_std:
         type: number
         minimum: 0
@@ -272,7 +273,7 @@ properties:
       focus_weight:
         type: number
         exclusiveMinimum: 0
-        default: 20.0
+        default: 5.0
         description: 'Weight in eq. 8 of the target and the reward''s five safety channels, the others
           1 (1: the source''s plain loss).'
       tail_weight:
@@ -789,9 +790,10 @@ properties:
         type:
         - boolean
         - 'null'
-        default: null
-        description: 'Keep the learned env''s state within its range in the training codes; null: only
-          when the SDAE carries channels beside its code (docs/fidelity.md).'
+        default: true
+        description: 'Keep the learned env''s state within its range in the training codes (a 14-code
+          world drifts out of it under exploration; false: the source''s); null: only when the SDAE carries
+          channels beside its code (docs/fidelity.md).'
       rate_limit_m_min_per_s:
         type:
         - number
