@@ -117,8 +117,9 @@ def main(argv=None) -> int:
         build = make_controller(name, R, forecast, spec, args.warmup_s, CHANNEL_NAMES)
         for st in starts:
             act, ctrl = build(st)
+            before = getattr(ctrl, "seconds_acted", 0)  # the guard counts over its life: this start's share
             m = measure(P.run_controller(plant, st, act, args.horizon_s, max_sp, {"controller": name}), spec)
-            acted = getattr(ctrl, "seconds_acted", 0)
+            acted = getattr(ctrl, "seconds_acted", 0) - before
             out.append({"controller": name, "start": st.row, "guard_s": acted, **m})
     frame = pd.DataFrame(out)
     print(frame.groupby("controller", sort=False)[[*COLUMNS, "guard_s"]].mean().round(1).to_string())
