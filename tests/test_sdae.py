@@ -414,7 +414,8 @@ def test_without_the_reward_spec_only_the_target_is_weighted(small, tmp_path):
     run_sdae(tmp_path / "clean", df, sel, tmp_path / "sdae", {**FAST, "tail_weight": 2.0}, log=lines.append)
     m = json.loads((tmp_path / "sdae" / "metrics.json").read_text())
     weights = dict(zip(sel["channels"], m["params"]["channel_weights"]))
-    assert weights[TARGET] == Params().focus_weight == 5.0 and sum(w == 1.0 for w in weights.values()) == len(weights) - 1
+    assert weights[TARGET] == Params().focus_weight == 5.0
+    assert sum(w == 1.0 for w in weights.values()) == len(weights) - 1
     assert m["limits"]["focus_channels"] == [TARGET] and "decoded" not in m["limits"]
     assert any("not weighted (tail_weight)" in s for s in lines)
 
