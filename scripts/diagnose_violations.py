@@ -43,11 +43,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pplc.evaluate.figures import LINE_TRANSIT_S as TRANSIT_S  # the line mean's window, as the figure's
 from pplc.evaluate.figures import preceding_mean
 from pplc.io import UserInputError, write_json
 
 WINDOWS_S = (60, 300)  # the setpoint's preceding means
-TRANSIT_S = 490  # the default plant's discharge line: about 2.5 km at about 5 m/s
 NEAR_S = 60  # "within ±60 s" of a plant second
 AT_S = (60, 300, 500)  # seconds of the learned replay compared with the plant
 

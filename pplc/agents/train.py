@@ -342,9 +342,9 @@ def train(
                     rew = np.zeros(n)
                     for second in range(hold):  # the action held for the decision interval
                         next_np, r, term, trunc, info = envs.step(env_act)
-                        term, trunc = np.asarray(term, bool), np.asarray(trunc, bool)
-                        stats.add(np.asarray(r), term, trunc, info)
-                        rew += np.asarray(r) / hold  # a decision's reward: the mean over its seconds
+                        r, term, trunc = np.asarray(r), np.asarray(term, bool), np.asarray(trunc, bool)
+                        stats.add(r, term, trunc, info)
+                        rew += r / hold  # a decision's reward: the mean over its seconds
                         if second < hold - 1 and (term | trunc).any():
                             raise RuntimeError(
                                 "an episode ended inside a decision interval: a held action needs "

@@ -89,7 +89,7 @@ class Controller(GuardedController):
         self._obs_std = np.asarray(policy["obs_std"], dtype=np.float32).reshape(1, -1)
         self.algo, self.seed = policy.get("algo"), policy.get("seed")
         self.decision_s = decision_interval(policy)
-        self._since, self._held = 0, float("nan")  # seconds acted since the last decision, its action
+        self._since, self._held = 0, float("nan")  # seconds into the decision interval, its action
         self._history = np.zeros((self.window, self.code_dim), dtype=np.float32)
         self._filled = 0
         self.last_action = float("nan")
@@ -240,10 +240,10 @@ class Controller(GuardedController):
             return self.actuator.hold(), f"warm-up {self._filled}/{self.window}"
         if check.verdict is Verdict.HOLD:
             return self.actuator.hold(), check.reason
-        if self._since % self.decision_s == 0 or not np.isfinite(self._held):
+        if self._since == 0 or not np.isfinite(self._held):  # a decision (again, after a non-finite one)
             self._held, self._since = float(self.actor(self.observation())[0]), 0
         a = self._held
-        self._since += 1
+        self._since = (self._since + 1) % self.decision_s
         if not np.isfinite(a):
             return self.actuator.slow(), "slow: non-finite policy output"
         self.last_action = a
