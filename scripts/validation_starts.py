@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from pplc.io import UserInputError, read_json, write_csv
+from pplc.sdae.estimator import SDAE
 
 COLUMNS = ["production_m3_h", "violation_s_any", "violation_s_velocity", "violation_s_cutter_current",
            "violation_s_density", "violation_s_vacuum", "violation_s_pump_current", "blockages",
@@ -107,6 +108,8 @@ def main(argv=None) -> int:
     rows = validation_rows(setpoints, args.train_fraction, args.starts, args.horizon_s)
     params = PlantParams()
     history = max(args.warmup_s, forecast.history_s if forecast else 0)
+    memory = SDAE.load(R / "sdae/model.pt").line_memory_  # a learned controller's line memory, primed
+    history = max(history, memory.history_s if memory is not None else 0)
     t0 = time.perf_counter()
     plant, starts = P.replay(params, int(read_json(R / "raw/summary.json")["seed"]), rows, history)
     took = time.perf_counter() - t0

@@ -21,6 +21,8 @@ from hypothesis import strategies as st
 from pplc.controller import Controller, RowGuard
 from pplc.controller.guard import CleaningParams, Verdict
 from pplc.io import UserInputError, write_json
+from pplc.line_memory import COLUMN as LINE_MEMORY
+from pplc.line_memory import LineMemory
 
 SAFETY = {
     "density": "density_t_m3",
@@ -33,10 +35,11 @@ SDAE_CHANNELS = ["cv_pct", *SAFETY.values(), "air_temp_degc", "gear_mode"]
 WINDOW, CODE_DIM = 3, 3
 
 
-def build_results(root: Path, n: int = 400, explicit=()) -> Path:
+def build_results(root: Path, n: int = 400, explicit=(), line_memory: bool = False) -> Path:
     """A results root with what the controllers read: clean logs, channels, report, SDAE, policy, spec.
 
     ``explicit``: channels the SDAE carries beside its code (the policy then acts on the longer code).
+    ``line_memory``: the state ends with the target's line memory (tau 20 s).
     """
     import dataclasses
 
@@ -62,8 +65,13 @@ def build_results(root: Path, n: int = 400, explicit=()) -> Path:
     sdae = SDAE(
         hidden=(8,), code_dim=CODE_DIM, pretrain_epochs=0, finetune_epochs=2, batch_size=64, explicit=explicit
     )
-    sdae.fit(train[SDAE_CHANNELS]).save(root / "sdae/model.pt")
-    n_codes = sdae.n_codes
+    sdae.fit(train[SDAE_CHANNELS])
+    if line_memory:
+        k = sdae.channels_.index("cv_pct")
+        sdae.line_memory_ = LineMemory("cv_pct", 20.0, float(sdae.mean_[k]), float(sdae.scale_[k]))
+    sdae.save(root / "sdae/model.pt")
+    n_codes = sdae.n_state
+    columns = [f"code_{i}" for i in range(sdae.n_codes)] + ([LINE_MEMORY] if line_memory else [])
     gen = torch.Generator().manual_seed(0)
     sizes = [WINDOW * n_codes, 16, 16, 1]
     actor = {}
@@ -79,7 +87,7 @@ def build_results(root: Path, n: int = 400, explicit=()) -> Path:
         "hidden": [16, 16],
         "window": WINDOW,
         "code_dim": n_codes,
-        "code_columns": [f"code_{i}" for i in range(n_codes)],
+        "code_columns": columns,
         "obs_mean": torch.randn(n_codes, generator=gen) * 0.1,
         "obs_std": torch.rand(n_codes, generator=gen) + 0.5,
         "action": {
@@ -164,6 +172,32 @@ def test_with_explicit_channels_the_code_carries_them_as_sdae_encode_does(tmp_pa
     np.testing.assert_allclose(mine, sdae.encode(X), atol=1e-6)
     setpoint, _ = c.act(rows_of(pd.read_parquet(root / "clean/logs.parquet"))[0])
     assert math.isfinite(setpoint)
+
+
+def test_with_a_line_memory_the_state_ends_with_m1_over_the_rows_read(tmp_path):
+    """The controller's memory is the logs' column (M1 over the run), and primed rows advance it."""
+    from pplc.sdae.estimator import SDAE
+
+    root = build_results(tmp_path / "r", line_memory=True)
+    sdae = SDAE.load(root / "sdae/model.pt")
+    clean = pd.read_parquet(root / "clean/logs.parquet")
+    expected = sdae.line_memory_.over_logs(clean["cv_pct"], np.zeros(len(clean)))
+    c = Controller.load(root)
+    assert c.line_memory == sdae.line_memory_
+    for t, row in enumerate(rows_of(clean)[:60]):
+        c.act(row)
+        assert c._memory == pytest.approx(expected[t], rel=1e-6)
+    assert c._history[-1, -1] == pytest.approx(expected[59], rel=1e-6)
+    # primed on the first 40 rows (memory only), then shown the next 20: the same memory at row 59
+    names = c.channel_names
+    values = clean[[n for n in names if n in clean.columns]].to_numpy(float)
+    primed = Controller.load(root)
+    primed.reset()
+    primed.prime(values[:40])
+    assert primed._memory == pytest.approx(expected[39], rel=1e-6) and primed._filled == 0
+    for t in range(40, 60):
+        primed.act_array(values[t], float(t))
+    assert primed._memory == pytest.approx(expected[59], rel=1e-6)
 
 
 # --------------------------------------------------------------------------- consistency with training

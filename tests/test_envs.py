@@ -32,6 +32,8 @@ from pplc.envs import (
     make_learned_env,
 )
 from pplc.envs.episodes import RESET_INFO, STEP_INFO
+from pplc.line_memory import COLUMN as LINE_MEMORY
+from pplc.line_memory import LineMemory
 from pplc.reward.build import build_spec
 from pplc.reward.spec import RewardSpec
 from pplc.reward.stage import Params as RewardParams
@@ -80,9 +82,10 @@ def dredging_logs(n: int = 2400, seed: int = 0) -> pd.DataFrame:
     return df
 
 
-def build_root(d, sdae_kw: dict, ensemble: int):
+def build_root(d, sdae_kw: dict, ensemble: int, line_memory: bool = False):
     """A results root as the workflow writes it: clean/channels.csv, sdae/{model.pt,codes.parquet},
-    reward/spec.json, dynamics/improved/model.pt (K = ``ensemble``, small widths, one epoch)."""
+    reward/spec.json, dynamics/improved/model.pt (K = ``ensemble``, small widths, one epoch).
+    ``line_memory``: the state carries the target's line memory (M2's tau), as ``sdae.line_memory``."""
     write_clean(d / "clean", dredging_logs(), TARGET, ACTION, SAFETY)
     logs = pd.read_parquet(d / "clean" / "logs.parquet")
     table = read_channel_table(d / "clean" / "channels.csv")
@@ -90,9 +93,17 @@ def build_root(d, sdae_kw: dict, ensemble: int):
     train = logs[logs["split"] == "train"]
     sdae = SDAE(hidden=(16, 8), pretrain_epochs=1, batch_size=64, seed=0, **sdae_kw)
     sdae.fit(train[channels])
+    if line_memory:
+        k = sdae.channels_.index(TARGET)
+        sdae.line_memory_ = LineMemory.fit(
+            TARGET, train[TARGET], train[SAFETY["velocity"]], train[ACTION], train["run"],
+            mean=float(sdae.mean_[k]), scale=float(sdae.scale_[k]),
+        )  # fmt: skip
     sdae.save(d / "sdae" / "model.pt")
     codes = logs[["timestamp", "segment", "split", "run"]].copy()
     codes[[f"code_{i}" for i in range(sdae.n_codes)]] = sdae.encode(logs[channels])
+    if line_memory:
+        codes[LINE_MEMORY] = sdae.line_memory_.over_logs(logs[TARGET], logs["run"])
     codes[ACTION] = logs[ACTION]
     codes.to_parquet(d / "sdae" / "codes.parquet", index=False)
     build_spec(train, table, None, RewardParams(), log=lambda _: None).save(d / "reward" / "spec.json")
@@ -481,3 +492,29 @@ def test_a_bounded_world_keeps_the_state_within_its_training_range(root, world):
         loose = free._episodes.history[:, -1].numpy()
         left |= bool(((loose < train.min(0)) | (loose > train.max(0))).any())
     assert left  # at this noise the unbounded world leaves the range: the bound is what keeps it in
+
+
+@pytest.fixture(scope="module")
+def memory_root(tmp_path_factory):
+    """As ``root``, with the line memory as the state's last element."""
+    kw = {"code_dim": 4, "finetune_epochs": 3}
+    return build_root(tmp_path_factory.mktemp("memory"), kw, ensemble=2, line_memory=True)
+
+
+def test_the_line_memory_follows_m1_on_the_decoded_concentration(memory_root):
+    """The state's last element starts at the logs' memory and moves by M1 on each step's decoded Cv."""
+    world = LearnedWorld.from_results(memory_root)
+    lm = world.line_memory
+    assert lm is not None and world.code_dim == 4 + 1 and world.model.code_columns[-1] == LINE_MEMORY
+    envs = LearnedDredgerVectorEnv(3, world=world, horizon=100, transition_noise=1.0)
+    _, info = envs.reset(seed=[0, 1, 2])
+    m = world.frame[LINE_MEMORY].to_numpy()[info["start_row"]]
+    np.testing.assert_allclose(envs._episodes.history[:, -1, -1].numpy(), m, rtol=1e-6)
+    rng = np.random.default_rng(0)
+    for _ in range(60):
+        _, _, _, _, info = envs.step(rng.uniform(-1, 1, (3, 1)).astype(np.float32))
+        m = m + (lm.standardise(info["concentration"]) - m) / lm.tau_s
+        np.testing.assert_allclose(envs._episodes.history[:, -1, -1].numpy(), m, rtol=1e-5, atol=1e-6)
+    obs = envs._episodes.observe().reshape(3, world.window, world.code_dim)
+    mean, std = world.code_mean.numpy(), world.code_std.numpy()
+    np.testing.assert_allclose(obs[:, -1, -1], (m - mean[-1]) / std[-1], rtol=1e-4, atol=1e-5)

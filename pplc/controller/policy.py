@@ -27,6 +27,8 @@ acts on converge to those it was trained on.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pplc.controller.base import GuardedController
@@ -36,6 +38,7 @@ from pplc.controller.guard import Check, CleaningParams, RowGuard, Verdict
 from pplc.envs.action import ActionMap
 from pplc.envs.policy import POLICY_FORMAT, decision_interval
 from pplc.io import UserInputError
+from pplc.line_memory import COLUMN as LINE_MEMORY
 
 
 def load_policy(path) -> dict:
@@ -78,7 +81,14 @@ class Controller(GuardedController):
         self.encoder, self.actor = sdae_encoder(sdae), policy_actor(policy["actor"])
         # the channels the SDAE carries beside its learned code (standardised, unchanged)
         self._explicit = [list(sdae.channels_).index(c) for c in sdae.explicit]
-        n_codes = self.encoder.n_out + len(self._explicit)
+        # the line memory (pplc.line_memory), the state's last element where the policy was trained on it
+        columns = list(policy.get("code_columns", []))
+        self.line_memory = sdae.line_memory_ if columns[-1:] == [LINE_MEMORY] else None
+        if columns[-1:] == [LINE_MEMORY] and self.line_memory is None:
+            raise ValueError("the policy observes a line memory, the SDAE defines none")
+        self._cv = list(sdae.channels_).index(self.line_memory.channel) if self.line_memory else -1
+        self._memory, self._primed = float("nan"), False
+        n_codes = self.encoder.n_out + len(self._explicit) + (self.line_memory is not None)
         if n_codes != self.code_dim or self.actor.n_in != self.window * self.code_dim:
             raise ValueError(
                 f"the policy acts on {self.window} x {self.code_dim} codes, the SDAE gives {n_codes} "
@@ -206,6 +216,9 @@ class Controller(GuardedController):
     # ---- the decision ------------------------------------------------------------
     def _restart(self) -> None:
         self._filled = 0
+        if not self._primed:  # M1 starts again at the next row, as on a new run of the logs
+            self._memory = float("nan")
+        self._primed = False
         self.last_action = float("nan")
         self._since, self._held = 0, float("nan")
 
@@ -214,6 +227,30 @@ class Controller(GuardedController):
         x = ((values - self._mean) / self._scale).astype(np.float32)
         code = self.encoder(x)
         return np.concatenate([code, x[..., self._explicit]], axis=-1) if self._explicit else code
+
+    def _state(self, values: np.ndarray) -> np.ndarray:
+        """The state of one repaired row: its code, then the line memory advanced by its Cv (M1)."""
+        code = self.encode(values)
+        if self.line_memory is None:
+            return code
+        self._memory, self._primed = self._advance(self._memory, values[self._cv]), False
+        return np.append(code, np.float32(self._memory))
+
+    def _advance(self, memory: float, cv: float) -> float:
+        return float(self.line_memory.step(memory, float(cv))) if math.isfinite(cv) else memory
+
+    def prime(self, rows) -> None:
+        """Take in raw rows (``channel_names`` order) from before the warm-up: the line memory only.
+
+        A memory of time constant tau needs about 3 tau seconds of rows
+        (:attr:`~pplc.line_memory.LineMemory.history_s`); the code window, 7.
+        """
+        if self.line_memory is None or self._absent[self._cv]:
+            return
+        for row in rows:
+            values = np.asarray(row, dtype=np.float64).reshape(-1)
+            self._memory = self._advance(self._memory, values[self._idx[self._cv]])
+        self._primed = True  # the stream's first row (a guard restart) keeps it
 
     def observation(self) -> np.ndarray:
         """The policy's input: the code window standardised as in training (``LearnedWorld.observe``)."""
@@ -229,10 +266,11 @@ class Controller(GuardedController):
     def _update(self, check: Check) -> None:
         if check.gap_s > 1 and self._filled:
             self._push(self._history[-1].copy(), check.gap_s - 1)
-        self._push(self.encode(check.values))
+        self._push(self._state(check.values))
         lag = self.guard.cleaning.hampel_half_window
         if check.fix is not None and lag < self.window and self._filled > lag:
-            self._history[self.window - 1 - lag] = self.encode(check.fix)  # as ingest would have cleaned it
+            fixed = self.encode(check.fix)  # as ingest would have cleaned it (its memory stays)
+            self._history[self.window - 1 - lag, : len(fixed)] = fixed
 
     def _decide(self, check: Check) -> tuple[float, str]:
         self.last_action = float("nan")

@@ -129,6 +129,8 @@ class PredictiveGuard:
         Only the guard's own history advances; their setpoint is the row's
         action channel (the operator's lever).
         """
+        if hasattr(self.inner, "prime"):  # a learned controller's line memory
+            self.inner.prime(rows)
         lever = self.inner._action_idx
         for row in rows:
             v = np.asarray(row, dtype=np.float64).reshape(-1)

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from pplc.line_memory import COLUMN as LINE_MEMORY
 from pplc.runs import FACT_COLUMNS, check_facts, window_ends
 
 
@@ -35,10 +36,13 @@ def rollout_starts(frame: pd.DataFrame, window: int, horizon: int, n_starts: int
 
 
 def split_columns(frame: pd.DataFrame, action: str | None = None) -> tuple[list[str], str]:
-    """The ``code_<i>`` columns in order, and the action column (named, or the one other column)."""
+    """The state's columns (``code_<i>`` in order, then the line memory where the frame has it) and the
+    action column (named, or the one other column)."""
     codes = sorted((c for c in frame.columns if str(c).startswith("code_")), key=lambda c: int(str(c)[5:]))
     if not codes:
         raise ValueError("the codes frame holds no code_<i> columns")
+    if LINE_MEMORY in frame.columns:
+        codes.append(LINE_MEMORY)
     if action is None:
         others = [c for c in frame.columns if c not in codes and c not in FACT_COLUMNS]
         if len(others) != 1:

@@ -149,8 +149,11 @@ class EpisodeBatch:
                 nxt = nxt + torch.from_numpy((eps * self.noise_std).astype(np.float32))
             if world.bounded:  # the state within its training range (LearnedWorld's ``bounded``)
                 nxt = torch.clamp(nxt, world.state_low, world.state_high)
-            self.history = torch.cat([self.history[:, 1:], nxt[:, None]], dim=1)
             decoded = world.decoder(nxt)
+            if world.line_memory is not None:  # M1 on the decoded concentration, not the network's guess
+                m = world.line_memory.step(self.history[:, -1, -1].double().numpy(), decoded[:, -1])
+                nxt[:, -1] = torch.from_numpy(m.astype(np.float32))
+            self.history = torch.cat([self.history[:, 1:], nxt[:, None]], dim=1)
         parts = world.spec.evaluate(self.decoded[:, :-1], decoded[:, :-1])  # eq. 14-19
         penalty = self.options.training.uncertainty_penalty * spread
         self.decoded, self.setpoint = decoded, setpoint

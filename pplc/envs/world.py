@@ -22,6 +22,7 @@ from pplc.channels import read_channel_table
 from pplc.dynamics.data import stack_windows
 from pplc.dynamics.model import DynamicsModel
 from pplc.envs.action import ActionMap, dredging_rate_limit
+from pplc.line_memory import COLUMN as LINE_MEMORY
 from pplc.reward.spec import RewardSpec
 from pplc.runs import check_facts, window_ends
 from pplc.sdae.estimator import SDAE
@@ -87,7 +88,7 @@ class SafetyDecoder:
         return z * self.scale + self.mean
 
     def _decode(self, codes: torch.Tensor) -> np.ndarray:
-        h = codes[:, : self.code_dim] if self.read else codes
+        h = codes[:, : self.code_dim]  # the learned code (a state's explicit channels and memory follow)
         for bias, weight in self.hidden:  # tanh hidden layers, the linear output layer last
             h = torch.addmm(bias, h, weight).tanh_()
         return torch.addmm(self.out_bias, h, self.out_weight).double().numpy()
@@ -143,6 +144,10 @@ class LearnedWorld:
         self.code_mean = torch.as_tensor(model.stats["code_mean"], dtype=torch.float32)
         self.code_std = torch.as_tensor(model.stats["code_std"], dtype=torch.float32)
         self.residual_std = np.asarray(model.residual_std, dtype=np.float64)
+        # the state's last element is the line memory (pplc.line_memory) where the model was trained on it
+        self.line_memory = sdae.line_memory_ if model.code_columns[-1] == LINE_MEMORY else None
+        if model.code_columns[-1] == LINE_MEMORY and self.line_memory is None:
+            raise ValueError("the dynamics model's state has a line memory, the SDAE defines none")
 
     @classmethod
     def from_results(cls, results, arch: str = "improved", bounded: bool | None = None) -> LearnedWorld:

@@ -175,6 +175,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         history = params.warmup_s
         if guarded:  # the guard's line model looks further back than a controller's warm-up
             history = max(history, _forecast(inputs).history_s)
+        if world.line_memory is not None and any(p is not None for _, _, p in ctrls):
+            history = max(history, world.line_memory.history_s)  # the policies' line memory (primed)
         rows = plant_second(world, starts)
         plant, pstarts = replay(params.plant, int(plant_summary["seed"]), rows, history)
         log(f"evaluate-rollouts {params.controller}: plant replayed to {len(pstarts)} starts "

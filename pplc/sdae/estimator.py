@@ -38,6 +38,12 @@ no reconstruction), so the learned code spends itself on the other channels.
 With the target and the reward's safety channels explicit, the reward sees the
 safety limits with no decoder smoothing their peaks away.
 
+*The line memory* (``line_memory_``, a :class:`~pplc.line_memory.LineMemory`
+the stage sets; ``None`` by default, as in the source): the learned world's
+state is then ``[code, m]``, ``n_state = n_codes + 1`` long. ``m`` is a
+trailing mean over rows, not a function of one row, so ``encode`` does not
+give it; ``decode`` takes a code or a state and leaves ``m`` out.
+
 Training, with ``x`` the channels standardised by the training rows' mean and
 standard deviation, and ``h₀ = x``:
 
@@ -74,6 +80,7 @@ import torch
 from torch import nn
 
 from pplc.io import atomic_path
+from pplc.line_memory import LineMemory
 from pplc.seeding import torch_session
 
 FORMAT = "pplc.sdae"
@@ -238,6 +245,11 @@ class SDAE:
         """Length of the code ``encode`` returns: the learned code and the explicit channels."""
         return self.code_dim + len(self.explicit)
 
+    @property
+    def n_state(self) -> int:
+        """Length of the learned world's state: the code, and the line memory where the stage set one."""
+        return self.n_codes + (getattr(self, "line_memory_", None) is not None)
+
     def _explicit_index(self) -> list[int]:
         missing = [c for c in self.explicit if c not in self.channels_]
         if missing:
@@ -331,6 +343,7 @@ class SDAE:
         x = self._standardise(X)
         xv = None if X_val is None else self._standardise(self._as_array(X_val))
         self.history_ = []
+        self.line_memory_ = None  # the stage's (the state's line memory), not the fit's
         t0 = time.perf_counter()
         with torch_session(self.seed, self.threads):
             gen = torch.Generator().manual_seed(self.seed)
@@ -412,8 +425,9 @@ class SDAE:
         c64 = np.asarray(codes, dtype=np.float64)
         single = c64.ndim == 1
         c64 = np.atleast_2d(c64)
-        if c64.shape[1] != self.n_codes:
+        if c64.shape[1] not in (self.n_codes, self.n_state):
             raise ValueError(f"expected codes with {self.n_codes} elements, got shape {c64.shape}")
+        c64 = c64[:, : self.n_codes]  # a state's line memory is not decoded
         c = np.ascontiguousarray(c64[:, : self.code_dim], dtype=np.float32)
         with torch.inference_mode():
             z = self.model_.decode(torch.from_numpy(c)).double().numpy()
@@ -445,6 +459,7 @@ class SDAE:
             "std": torch.from_numpy(np.asarray(self.scale_, dtype=np.float64).copy()),
             "state_dict": {k: v.detach().clone() for k, v in self.model_.state_dict().items()},
             "history": [dict(r) for r in getattr(self, "history_", [])],
+            "line_memory": (lm.to_dict() if (lm := getattr(self, "line_memory_", None)) else None),
         }
 
     def save(self, path) -> Path:
@@ -467,6 +482,7 @@ class SDAE:
         model.load_state_dict(d["state_dict"])
         self.model_ = model.eval()
         self.history_ = list(d.get("history", []))
+        self.line_memory_ = LineMemory.from_dict(d.get("line_memory"))
         return self
 
     @classmethod

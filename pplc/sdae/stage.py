@@ -31,6 +31,7 @@ import pandas as pd
 
 from pplc.channels import read_channel_table
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json, write_parquet
+from pplc.line_memory import COLUMN as LINE_MEMORY
 from pplc.metrics import METRIC_NAMES, pearson, per_column, regression_metrics
 from pplc.params import as_dict, param
 from pplc.plots import subplots
@@ -106,6 +107,12 @@ class Params:
         "(standardised, unchanged): the dynamics model predicts them and the reward reads them with no "
         "decoding; the code then has code_dim + 6 elements (false: the source's code).",
     )
+    line_memory: bool = param(
+        False,
+        "Add the line memory to the learned world's state: the target concentration's exponential mean "
+        "over the line's time constant, read from the logs (pplc.line_memory; false: the source's state, "
+        "the code alone).",
+    )
     threads: int = param(2, "Torch threads (the rule's threads).", minimum=1, job=False)
 
 
@@ -151,6 +158,28 @@ def _channels_to_show(channels, target, z_train, r2_test, k=3, constant=()):
         corr = dict(zip(rest, r))
         rest.sort(key=lambda i: corr[i])
     return shown + [(channels[i], "least correlated with the target") for i in rest[: k - 1]]
+
+
+def _line_memory(model, logs: pd.DataFrame, table, target: str, action: str, n_train: int):
+    """M2 of :mod:`pplc.line_memory` on the training rows: the target's memory that explains the velocity."""
+    from pplc.line_memory import LineMemory
+
+    velocity = table.safety.get("velocity")
+    if velocity is None or velocity not in logs.columns or target not in model.channels_:
+        raise UserInputError(
+            "the line memory needs the target among the SDAE's channels and a velocity channel in the logs"
+        )
+    k = model.channels_.index(target)
+    train = logs.iloc[:n_train]
+    return LineMemory.fit(
+        target,
+        train[target].to_numpy(float),
+        train[velocity].to_numpy(float),
+        train[action].to_numpy(float),
+        train["run"].to_numpy(),
+        mean=float(model.mean_[k]),
+        scale=float(model.scale_[k]),
+    )
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
@@ -309,11 +338,19 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
             )  # fmt: skip
         metrics_json["limits"] = limits
 
+    if params.line_memory:
+        model.line_memory_ = _line_memory(model, logs, table, target, action, n_train)
+        log(f"sdae: line memory of {target!r} with tau {model.line_memory_.tau_s:g} s (velocity R² "
+            f"{model.line_memory_.r2[str(int(model.line_memory_.tau_s))]:.3f})")  # fmt: skip
+        metrics_json["line_memory"] = model.line_memory_.to_dict()
+
     # files
     model_path = model.save(outdir / "model.pt")
     codes_df = logs[list(FACT_COLUMNS)].copy()  # the data facts travel with the codes
     for i in range(model.n_codes):  # the learned code, then the explicit channels (standardised)
         codes_df[f"code_{i}"] = codes[:, i]
+    if model.line_memory_ is not None:
+        codes_df[LINE_MEMORY] = model.line_memory_.over_logs(logs[target].to_numpy(float), logs["run"])
     codes_df[action] = logs[action].to_numpy(dtype=float)
     codes_path, metrics_path = outdir / "codes.parquet", outdir / "metrics.json"
     curve_path = outdir / "curve.csv"

@@ -295,6 +295,12 @@ properties:
         description: 'Carry the target and the reward''s five safety channels beside the code as explicit
           state (standardised, unchanged): the dynamics model predicts them and the reward reads them
           with no decoding; the code then has code_dim + 6 elements (false: the source''s code).'
+      line_memory:
+        type: boolean
+        default: false
+        description: 'Add the line memory to the learned world''s state: the target concentration''s exponential
+          mean over the line''s time constant, read from the logs (pplc.line_memory; false: the source''s
+          state, the code alone).'
       threads:
         type: integer
         minimum: 1
