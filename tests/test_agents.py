@@ -24,7 +24,7 @@ from pplc.agents.networks import (
 )
 from pplc.agents.optim import Adam
 from pplc.agents.params import AgentParams, algorithm_defaults, resolve
-from pplc.agents.replay import PrioritizedReplay, ReplayBuffer
+from pplc.agents.replay import LoggedReplay, PrioritizedReplay, ReplayBuffer
 from pplc.agents.td3 import Learner, softmax_operator
 from pplc.agents.train import train
 from pplc.io import UserInputError
@@ -281,6 +281,53 @@ def test_one_update_follows_the_losses_by_autograd():
         torch.testing.assert_close(got, p.grad)
     td = (q - y).detach().abs().amax(0)
     torch.testing.assert_close(lrn.buffer.tree.leaves.gather(1, idx), (td.double() + cfg["per_eps"]) ** 0.6)
+
+
+def test_a_real_data_share_draws_that_many_logged_rows_of_every_batch():
+    """real_share 0.25 of a batch of 8: 6 rows from replay (PER), 2 logged ones with weight 1 (MBPO)."""
+    cfg = resolve("td3", {"hidden": (8, 8), "delay": 1, "batch_size": 8, "real_share": 0.25})
+    lrn = Learner(cfg, 2, 1, [torch.Generator().manual_seed(s) for s in (0, 1)])
+    g = torch.Generator().manual_seed(3)
+    for _ in range(20):
+        o = torch.randn(2, 2, generator=g)
+        lrn.buffer.add(
+            o, torch.rand(2, 1, generator=g), torch.randn(2, generator=g), o.flip(1), torch.zeros(2)
+        )
+    lrn.buffer.update_priorities(torch.arange(20).repeat(2, 1), torch.rand(2, 20, generator=g))
+    n = 50
+    logged = LoggedReplay(
+        torch.randn(n, 2, generator=g) + 10.0,  # far from the model's rows: they cannot be confused
+        torch.rand(n, 1, generator=g),
+        torch.randn(n, generator=g),
+        torch.randn(n, 2, generator=g),
+        torch.zeros(n),
+    )
+    lrn.use_logged(logged, cfg["real_share"], cfg["batch_size"])
+    assert lrn.n_logged == 2 and len(logged) == n
+    u = torch.rand(2, 8, generator=g, dtype=torch.float64)
+    noise = torch.randn(2, 8, 10, 1, generator=g)
+    idx, w = lrn.buffer.sample(u[:, :6], 0.5)
+    model = lrn.buffer.gather(idx)
+    real = logged.sample_gather(u[:, 6:])
+    assert real[0].shape == (2, 2, 2) and (real[0] > 5).all() and (model[0] < 5).all()
+    obs, act, rew, next_obs, done = (torch.cat((a, b), 1).clone() for a, b in zip(model, real))
+    y = lrn.target(next_obs, rew, done, noise)
+    weight = torch.cat((w, torch.ones(2, 2)), 1)
+    critic = [p.clone().requires_grad_() for p in lrn.critic.params]
+
+    lrn.update(u, noise, 0.5)
+    q = forward(critic, torch.cat((obs, act), -1).repeat(2, 1, 1)).view(2, 2, 8)
+    (weight * (q - y) ** 2).mean(-1).sum().backward()  # eq. 21 over the whole batch, logged rows weight 1
+    for got, p in zip(lrn.critic.grads, critic):
+        torch.testing.assert_close(got, p.grad)
+    td = (q - y).detach().abs().amax(0)[:, :6]  # only the replayed rows get new priorities
+    torch.testing.assert_close(lrn.buffer.tree.leaves.gather(1, idx), (td.double() + cfg["per_eps"]) ** 0.6)
+    with pytest.raises(ValueError, match="no model data"):
+        lrn.use_logged(logged, 1.0, 8)
+    with pytest.raises(ValueError, match="logged transitions"):
+        train(vec(Track()), {**SMALL, "real_share": 0.5}, "td3", [0], log=quiet)
+    with pytest.raises(UserInputError, match="decision_s 1"):
+        AgentParams(real_share=0.5, decision_s=5)
 
 
 def test_a_seed_initialises_alike_whatever_else_is_stacked_and_policy_loads_alone():

@@ -242,3 +242,17 @@ def test_same_seed_same_weights_another_seed_others(tr):
     a, b, c = actor(0), actor(0), actor(1)
     assert all(torch.equal(a[k], b[k]) for k in a)
     assert not torch.equal(a["0.weight"], c["0.weight"])
+
+
+def test_steps_are_the_transitions_within_each_episode(tr):
+    """``steps()``: (s_t, a_t, r_t, s_t+1, d_t) of every step, never across an episode's end."""
+    obs, act, rew, nxt, done = tr.steps()
+    assert len(obs) == tr.n_transitions == len(nxt) == len(act) == len(rew) == len(done)
+    k = 0
+    for rows, steps in tr.episodes():
+        np.testing.assert_array_equal(obs[k : k + len(steps)], tr.observations[steps])
+        np.testing.assert_array_equal(nxt[k : k + len(steps)], tr.observations[steps + 1])
+        np.testing.assert_array_equal(rew[k : k + len(steps)], tr.rewards[steps])
+        assert steps[-1] + 1 == rows[-1]
+        k += len(steps)
+    assert k == len(obs)

@@ -48,6 +48,13 @@ class AgentParams:
         minimum=1,
     )
     batch_size: int = param(32, "Mini-batch of transitions per update (Table 4).", minimum=1)
+    real_share: float = param(
+        0.0,
+        "Share of every mini-batch drawn from the logged transitions (the offline dataset; MBPO's and "
+        "MOPO's real data), the rest from the model's replay buffer (0: the source's, model data only).",
+        minimum=0,
+        maximum=0.9,
+    )
     actor_lr: float = param(0.001, "Actor learning rate alpha (Table 4).", exclusive_minimum=0)
     critic_lr: float = param(0.002, "Critic learning rate beta (Table 4).", exclusive_minimum=0)
     gamma: float = param(0.99, "Discount factor (Table 4).", minimum=0, maximum=1)
@@ -97,6 +104,10 @@ class AgentParams:
     log_every: int = param(10, "Episodes between progress lines.", minimum=1)
 
     def __post_init__(self):
+        if self.real_share > 0 and self.decision_s > 1:
+            raise UserInputError(
+                "agents.real_share needs agents.decision_s 1: the logged transitions are one second long"
+            )
         if self.episode_steps % self.decision_s:
             raise UserInputError(
                 f"agents.episode_steps ({self.episode_steps}) must be a multiple of "

@@ -58,6 +58,36 @@ class ReplayBuffer:
         self.data[:, : self.size] = d["data"]
 
 
+class LoggedReplay:
+    """The logged transitions ``(s, a, r, s', d)``: one read-only table the S seeds sample uniformly.
+
+    The real data of model-based offline RL (MBPO, MOPO, MOBILE): a share of
+    every batch comes from the logs themselves, where the learned world's
+    errors cannot reach. ``sample_gather(u)`` takes uniform numbers ``u``
+    ``(S, B)`` from each seed's generator and returns ``obs, act, rew,
+    next_obs, done``, each ``(S, B, ·)`` as :meth:`ReplayBuffer.gather`.
+    """
+
+    def __init__(self, obs, act, rew, next_obs, done):
+        cols = [torch.as_tensor(x, dtype=torch.float32) for x in (obs, act, rew, next_obs, done)]
+        obs, act, rew, next_obs, done = cols
+        if not (len(obs) == len(act) == len(rew) == len(next_obs) == len(done)) or len(obs) == 0:
+            raise ValueError("the logged transitions need equally many observations, actions, rewards, ...")
+        self.obs_dim, self.act_dim = obs.shape[1], act.reshape(len(act), -1).shape[1]
+        self.data = torch.cat(
+            (obs, act.reshape(len(act), -1), rew.reshape(-1, 1), next_obs, done.reshape(-1, 1)), 1
+        )
+
+    def __len__(self) -> int:
+        return len(self.data)
+
+    def sample_gather(self, u: torch.Tensor):
+        idx = (u * len(self.data)).long().clamp_(max=len(self.data) - 1)
+        rows = self.data.index_select(0, idx.reshape(-1)).view(*idx.shape, -1)
+        o, a = self.obs_dim, self.act_dim
+        return rows[..., :o], rows[..., o : o + a], rows[..., o + a], rows[..., o + a + 1 : -1], rows[..., -1]
+
+
 class SumTree:
     """S sum trees over ``capacity`` leaves, array-based, fan-out ``F`` (not 2: fewer, wider levels).
 

@@ -1,8 +1,10 @@
 """The ``agent`` stage ``{algo}``: TD3 or DDPG for every seed, against the learned dredger (source §4.4).
 
 Inputs: the files of the learned world (the SDAE and its codes, the improved
-CNN ensemble, the reward spec, the channel table) and, as scratch, a folder
-for the checkpoint. All seeds of one algorithm train in one job, in
+CNN ensemble, the reward spec, the channel table), with ``real_share`` > 0
+the offline dataset's logged transitions (a share of every batch is drawn
+from them, :class:`~pplc.agents.replay.LoggedReplay`) and, as scratch, a
+folder for the checkpoint. All seeds of one algorithm train in one job, in
 lock-step, as independent learners (:func:`pplc.agents.train.train`) against
 one batched env (:class:`~pplc.envs.vector.LearnedDredgerVectorEnv`, one
 sub-env per seed).
@@ -28,7 +30,7 @@ import numpy as np
 from pplc import params as P
 from pplc.agents.params import AgentParams, Params
 from pplc.envs.inputs import WORLD_INPUTS, load_world
-from pplc.io import atomic_path, write_csv, write_json
+from pplc.io import UserInputError, atomic_path, write_csv, write_json
 from pplc.stage import Input, Stage, StageResult
 
 
@@ -36,6 +38,20 @@ def agent_params(params: Params) -> dict:
     """The keys the trainer takes (those of :class:`AgentParams`)."""
     names = {f.name for f in dataclasses.fields(AgentParams)}
     return {k: v for k, v in P.as_dict(params).items() if k in names}
+
+
+def _logged(inputs, params: Params, log):
+    """The offline dataset's transitions that ``real_share`` of every batch comes from (else ``None``)."""
+    if params.real_share == 0:
+        return None
+    if not inputs.get("transitions"):
+        raise UserInputError("agents.real_share > 0 needs the offline dataset's transitions (--transitions)")
+    from pplc.agents.replay import LoggedReplay
+    from pplc.offline.data import Transitions
+
+    logged = LoggedReplay(*Transitions.load(inputs["transitions"]).steps())
+    log(f"agent: {params.real_share:.0%} of every batch from the {len(logged)} logged transitions")
+    return logged
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
@@ -58,9 +74,12 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         f"setpoint {action_map.low:g}-{action_map.high:g} m/min, "
         f"rate limit {action_map.rate_limit:.3g} m/min/s, each action held {params.decision_s} s"
     )
+    logged = _logged(inputs, params, log)
     ckpt = Path(inputs["checkpoint"]) / "checkpoint.pt" if inputs.get("checkpoint") else None
     t0 = time.perf_counter()
-    result = train(envs, agent_params(params), algo, seeds, log=log, checkpoint=ckpt, threads=threads)
+    result = train(
+        envs, agent_params(params), algo, seeds, log=log, checkpoint=ckpt, threads=threads, logged=logged
+    )
     seconds = time.perf_counter() - t0
     concerns = list(world.spec.concerns)
     curves = result.curves.rename(
@@ -174,7 +193,14 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
 STAGE = Stage(
     name="agent",
     help="TD3 or DDPG for every seed against the learned dredger (source §4.4, Alg. 1, Table 4)",
-    inputs={**WORLD_INPUTS, "checkpoint": Input("folder for the checkpoint (resume)", scratch=True)},
+    inputs={
+        **WORLD_INPUTS,
+        "transitions": Input(
+            "offline-dataset's transitions.npz (the logged transitions; read when real_share > 0)",
+            optional=True,
+        ),
+        "checkpoint": Input("folder for the checkpoint (resume)", scratch=True),
+    },
     params=Params,
     run=run,
     config_section="agents",

@@ -30,7 +30,7 @@ from pplc.agents.networks import (
     soft_update,
 )
 from pplc.agents.optim import Adam
-from pplc.agents.replay import PrioritizedReplay, ReplayBuffer
+from pplc.agents.replay import LoggedReplay, PrioritizedReplay, ReplayBuffer
 
 
 def softmax_operator(q: torch.Tensor, beta: float, log_density: torch.Tensor | None = None) -> torch.Tensor:
@@ -79,6 +79,7 @@ class Learner:
             self.buffer = PrioritizedReplay(n, cap, obs_dim, act_dim, cfg["per_alpha"], cfg["per_eps"])
         else:
             self.buffer = ReplayBuffer(n, cap, obs_dim, act_dim)
+        self.logged, self.n_logged = None, 0  # the logged transitions of each batch (use_logged)
         self.updates = 0
         self.loss_sum, self.loss_n = torch.zeros(n), 0  # each seed's critic losses, for the curves
 
@@ -112,11 +113,31 @@ class Learner:
             v = forward(self.critic_target.params, x).view(-1, *rew.shape).amin(0)  # min(Q1', Q2'), or Q'
         return rew + self.gamma * (1.0 - done) * v  # eq. 21: no bootstrap past a termination
 
+    def use_logged(self, logged: LoggedReplay, share: float, batch: int) -> None:
+        """Draw ``round(share · batch)`` of every batch from the logged transitions, the rest from replay."""
+        if logged.obs_dim != self.obs_dim:
+            raise ValueError(f"logged observations have {logged.obs_dim} elements, the env's {self.obs_dim}")
+        self.logged, self.n_logged = logged, int(round(share * batch))
+        if self.n_logged >= batch:
+            raise ValueError(f"a real-data share of {share} leaves no model data in a batch of {batch}")
+
     def update(self, u: torch.Tensor, noise: torch.Tensor | None, is_beta: float) -> None:
-        """One update of every seed (Alg. 1 lines 13-22) from replay draws ``u`` (S, B) and target noise."""
-        idx, w = self.buffer.sample(u, is_beta)  # uniform, or P(i) = p_i / Σ p with IS weights w (eq. 23)
+        """One update of every seed (Alg. 1 lines 13-22) from replay draws ``u`` (S, B) and target noise.
+
+        With logged transitions (:meth:`use_logged`) the last ``n_logged`` draws
+        pick them, uniformly and with weight 1; the model's share is sampled as before.
+        """
+        s, b = u.shape
+        m = b - self.n_logged
+        idx, w = self.buffer.sample(u[:, :m], is_beta)  # uniform, or P(i) ∝ p_i with IS weights w (eq. 23)
         obs, act, rew, next_obs, done = self.buffer.gather(idx)
-        s, b = idx.shape
+        if self.n_logged:  # MBPO's real data: the model's rows first, then the logs'
+            real = self.logged.sample_gather(u[:, m:])
+            obs, act, rew, next_obs, done = (
+                torch.cat((x, y), 1) for x, y in zip((obs, act, rew, next_obs, done), real)
+            )
+            if w is not None:
+                w = torch.cat((w, w.new_ones(s, self.n_logged)), 1)
         y = self.target(next_obs, rew, done, noise)  # eq. 21, 24
 
         # critics (eq. 21): minimise mean_b w·(Q(s, a) − y)², so ∂loss/∂Q = 2wδ/B
@@ -127,7 +148,7 @@ class Learner:
         backward(self.critic.params, inputs, wtd.mul(2.0 / b).view(-1, b, 1), grads=self.critic.grads)
         self.critic_opt.step(self.critic.grad)
         if w is not None:  # p_i = (|δ_i| + ε)^ζ from the larger twin error (as Fujimoto's PER code)
-            self.buffer.update_priorities(idx, td.abs().amax(0))
+            self.buffer.update_priorities(idx, td[..., :m].abs().amax(0))
         self.loss_sum += (wtd * td).mean((0, 2))
         self.loss_n += 1
         self.updates += 1

@@ -252,6 +252,7 @@ def train(
     threads: int = 1,
     info_sums: Sequence[str] = INFO_SUMS,
     info_means: Sequence[str] = INFO_MEANS,
+    logged=None,
 ) -> TrainResult:
     """Train ``algo`` ("td3" or "ddpg") for every seed in ``seeds`` against its sub-env of ``envs``.
 
@@ -269,6 +270,8 @@ def train(
     are left out) and ``critic_loss`` (the mean IS-weighted squared TD error of
     its updates). ``log`` gets a progress line every ``log_every`` episodes.
     Training flushes denormals to zero (``torch.set_flush_denormal``; off after).
+    ``logged``: the logged transitions (:class:`~pplc.agents.replay.LoggedReplay`) that
+    ``real_share`` of every batch is drawn from (required when it is above 0).
     """
     check_algo(algo)
     if not isinstance(params, AgentParams):
@@ -286,9 +289,13 @@ def train(
     total_steps = episodes * decisions
     every = checkpoint_every or params.checkpoint_every
     log_every = log_every or params.log_every
+    if cfg["real_share"] > 0 and logged is None:
+        raise ValueError("real_share > 0 needs the logged transitions (logged=...)")
+    n_logged = len(logged) if logged is not None and cfg["real_share"] > 0 else 0
     key = _fingerprint(
-        algo, cfg, seeds, episodes, obs_dim, act_dim, low.tolist(), high.tolist(), [*info_sums, *info_means]
-    )
+        algo, cfg, seeds, episodes, obs_dim, act_dim, low.tolist(), high.tolist(), [*info_sums, *info_means],
+        n_logged,
+    )  # fmt: skip
     half = torch.as_tensor((high - low) / 2, dtype=torch.float32)
     mid = torch.as_tensor((high + low) / 2, dtype=torch.float32)
     act_dtype = envs.single_action_space.dtype
@@ -296,6 +303,8 @@ def train(
     with torch_session(seeds[0], threads), _flush_denormal():
         init_gens = [torch.Generator().manual_seed(derived_seed(s, _INIT)) for s in seeds]
         learner = Learner(cfg, obs_dim, act_dim, init_gens)
+        if n_logged:
+            learner.use_logged(logged, cfg["real_share"], batch)
         streams = _Streams(seeds)
         noise_shape = learner.noise_shape(batch, act_dim)
         stats = _EpisodeStats(n, info_sums, info_means)

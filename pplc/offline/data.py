@@ -141,6 +141,17 @@ class Transitions:
         for start, end in zip(np.r_[0, ends[:-1]], ends):
             yield np.arange(start, end), np.arange(start, end - 1)
 
+    def steps(self) -> tuple[np.ndarray, ...]:
+        """``(s, a, r, s', terminal)`` of every transition, one row per step (d3rlpy's flat layout undone)."""
+        t = np.flatnonzero(self.timeouts == 0)  # an episode's last observation is only ever an s'
+        return (
+            self.observations[t],
+            self.actions[t],
+            self.rewards[t],
+            self.observations[t + 1],
+            self.terminals[t],
+        )
+
     def policy_fields(self) -> dict:
         """What a ``policy.pt`` carries besides its actor (:mod:`pplc.envs.policy`'s keys)."""
         import torch

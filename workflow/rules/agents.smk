@@ -3,11 +3,7 @@
 
 rule agent:
     input:
-        codes=out("sdae/codes.parquet"),
-        sdae=out("sdae/model.pt"),
-        dynamics=out("dynamics/improved/model.pt"),
-        reward=out("reward/spec.json"),
-        channels=out("clean/channels.csv"),
+        unpack(agent_inputs),
     output:
         policies=expand(out("agents/{{algo}}/seed{seed}/policy.pt"), seed=SEEDS),
         curves=expand(out("agents/{{algo}}/seed{seed}/curve.csv"), seed=SEEDS),

@@ -118,6 +118,20 @@ def ingest_inputs(wildcards):
     return inputs
 
 
+def agent_inputs(wildcards):
+    """The learned world's files, and the logged transitions where a share of each batch is real data."""
+    inputs = {
+        "codes": out("sdae/codes.parquet"),
+        "sdae": out("sdae/model.pt"),
+        "dynamics": out("dynamics/improved/model.pt"),
+        "reward": out("reward/spec.json"),
+        "channels": out("clean/channels.csv"),
+    }
+    if config["agents"].get("real_share", 0) > 0:
+        inputs["transitions"] = out("offline/dataset/transitions.npz")
+    return inputs
+
+
 def all_targets():
     targets = [
         out("clean/report.json"),

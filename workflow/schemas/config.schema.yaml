@@ -613,6 +613,14 @@ properties:
         minimum: 1
         default: 32
         description: Mini-batch of transitions per update (Table 4).
+      real_share:
+        type: number
+        minimum: 0
+        maximum: 0.9
+        default: 0.0
+        description: 'Share of every mini-batch drawn from the logged transitions (the offline dataset;
+          MBPO''s and MOPO''s real data), the rest from the model''s replay buffer (0: the source''s,
+          model data only).'
       actor_lr:
         type: number
         exclusiveMinimum: 0
