@@ -2,8 +2,10 @@
 
 - :mod:`pplc.sdae.estimator` — :class:`SDAE`, the scikit-learn-style estimator
   (torch; eq. 5-8);
-- :mod:`pplc.sdae.stage` — the workflow stage (``Params``, ``run``, Table 1
-  metrics, the reconstruction figure).
+- :mod:`pplc.sdae.scoring` — Table 1: eq. 25-28 of the reconstruction beside
+  its PCA floor, the focus channels' limits;
+- :mod:`pplc.sdae.stage` — the workflow stage (``Params``, ``run``, the files,
+  the reconstruction figure).
 
 ``from pplc.sdae import SDAE`` imports torch only when ``SDAE`` is used, so the
 stage's declaration stays cheap to import.

@@ -29,16 +29,17 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from pplc.channels import read_channel_table
+from pplc.channels import ChannelTable, read_channel_table
 from pplc.io import UserInputError, read_json, save_figure, write_csv, write_json, write_parquet
 from pplc.line_memory import COLUMN as LINE_MEMORY
-from pplc.metrics import METRIC_NAMES, pearson, per_column, regression_metrics
+from pplc.metrics import pearson
 from pplc.params import as_dict, param
 from pplc.plots import subplots
-from pplc.reward.fidelity import MIN_SUPPORT, fidelity_line, flat_fidelity, limit_fidelity, near_limits
+from pplc.reward.fidelity import fidelity_line, near_limits
 from pplc.reward.spec import RewardSpec
 from pplc.runs import FACT_COLUMNS, drop_rows, read_clean_logs
 from pplc.runs import n_train as n_train_rows
+from pplc.sdae.scoring import Reconstruction, Table1, flat_limits, focus_limits
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, SELECTED, Input, Stage, StageResult
 
 #: The ``Params`` fields that are the estimator's hyper-parameters (the rest are the stage's).
@@ -182,18 +183,28 @@ def _line_memory(model, logs: pd.DataFrame, table, target: str, action: str, n_t
     )
 
 
-def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
-    """Stage ``sdae`` (see the module docstring)."""
-    from pplc.seeding import torch_session
+@dataclass(frozen=True)
+class _Rows:
+    """The rows the stage fits and scores: the clean logs less those with NaN/inf in an input or action."""
 
-    with torch_session(seed, threads):  # inference after fitting runs seeded and on these threads too
-        return _fit_and_score(inputs, Path(outdir), params, seed, threads, log)
+    logs: pd.DataFrame
+    table: ChannelTable
+    channels: list[str]  # the SDAE's inputs (the action left out)
+    X: np.ndarray  # ``logs[channels]``
+    n_train: int
+    n_dropped: int
+
+    @property
+    def n_test(self) -> int:
+        return len(self.logs) - self.n_train
+
+    def index(self, names) -> list[int]:
+        """The columns of ``X`` that hold ``names``."""
+        return [self.channels.index(c) for c in names]
 
 
-def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int, log) -> StageResult:
-    from pplc.sdae.estimator import SDAE
-
-    t_start = time.perf_counter()
+def _read_rows(inputs, log) -> _Rows:
+    """The selected channels of the clean logs, the rows with NaN/inf dropped (their runs cut there)."""
     selected = read_json(inputs["selected"])
     table = read_channel_table(inputs["channels"])
     target, action = table.target, table.action
@@ -220,137 +231,115 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     if n_train < 2 or n - n_train < 2:
         raise UserInputError(f"too few rows ({n_train} train, {n - n_train} held out) for the SDAE")
     X = logs[channels].to_numpy(dtype=float)
-    X_train, X_test = X[:n_train], X[n_train:]
     log(
         f"sdae: {n} rows ({n_train} train, {n - n_train} held out), {len(channels)} channels, target {target}"
     )
+    return _Rows(logs, table, channels, X, n_train, n_dropped)
 
+
+def _focus(inputs, rows: _Rows) -> tuple[RewardSpec | None, list[str]]:
+    """The reward spec (None when not handed in) and the focus channels: its safety channels, the target."""
     spec = RewardSpec.load(inputs["reward"]) if inputs.get("reward") else None
     if spec is not None:
-        absent = [c for c in spec.channels if c not in channels]
+        absent = [c for c in spec.channels if c not in rows.channels]
         if absent:
             raise UserInputError(
                 f"the reward's safety channels {absent} are not among the selected channels",
                 file=inputs["selected"],
             )
-        safe_idx = [channels.index(c) for c in spec.channels]
-    elif params.tail_weight > 0:
-        log("sdae: no reward spec handed in: the rows near the safety limits are not weighted (tail_weight)")
-    focus = [*(spec.channels if spec is not None else ()), *([target] if target in channels else [])]
+    target = rows.table.target
+    focus = [*(spec.channels if spec is not None else ()), *([target] if target in rows.channels else [])]
+    return spec, focus
+
+
+def _weights(params: Params, rows: _Rows, spec: RewardSpec | None, focus: list[str], log):
+    """Eq. 8's weights: ``focus_weight`` per focus channel and, with the spec, ``tail_weight`` per training
+    row near a safety limit. Returns ``(channel_weights, sample_weight)``, each None when plain."""
     channel_weights = (
-        None if params.focus_weight == 1.0 else [params.focus_weight if c in focus else 1.0 for c in channels]
+        None
+        if params.focus_weight == 1.0
+        else [params.focus_weight if c in focus else 1.0 for c in rows.channels]
     )
     sample_weight = None
-    if params.tail_weight > 0 and spec is not None:
-        h_train = X_train[:, safe_idx]
+    if spec is None and params.tail_weight > 0:
+        log("sdae: no reward spec handed in: the rows near the safety limits are not weighted (tail_weight)")
+    elif params.tail_weight > 0:
+        h_train = rows.X[: rows.n_train, rows.index(spec.channels)]
         near = near_limits(spec, h_train, h_train.mean(0), params.tail_band)
         sample_weight = 1.0 + params.tail_weight * near
         log(f"sdae: {near.mean():.1%} of the training rows are near a safety limit "
             f"(weight {1 + params.tail_weight:g})")  # fmt: skip
+    return channel_weights, sample_weight
 
+
+def _fit(rows: _Rows, params: Params, weights, explicit: list[str], seed: int, threads: int, log):
+    """The SDAE fitted on the training rows (the held-out ones only monitored, as ``val_loss``)."""
+    from pplc.sdae.estimator import SDAE
+
+    channel_weights, sample_weight = weights
     hp = {k: v for k, v in as_dict(params).items() if k in SDAE_PARAMS}
-    explicit = focus if params.carry_focus else []
     if explicit:
         log(f"sdae: {', '.join(explicit)} carried beside the {params.code_dim} learned codes")
     model = SDAE(**hp, channel_weights=channel_weights, explicit=explicit, seed=seed, threads=threads)
-    model.fit(pd.DataFrame(X_train, columns=channels), X_val=X_test, log=log, sample_weight=sample_weight)
+    X_train, X_test = rows.X[: rows.n_train], rows.X[rows.n_train :]
+    model.fit(
+        pd.DataFrame(X_train, columns=rows.channels), X_val=X_test, log=log, sample_weight=sample_weight
+    )
     log(f"sdae: fitted in {model.fit_seconds_:.1f} s")
+    return model
 
-    # reconstruction: SDAE and its linear floor, PCA to code_dim components (of the channels the
-    # SDAE encodes: the explicit ones pass to both unchanged, so both get the same budget)
-    from sklearn.decomposition import PCA
 
-    codes = model.encode(X)
-    rec = model.decode(codes)
-    mean, scale = model.mean_, model.scale_
-    Z = (X - mean) / scale
-    enc = [i for i, c in enumerate(channels) if c not in explicit]
-    pca = PCA(n_components=min(model.code_dim, len(enc)), svd_solver="full", random_state=seed)
-    pca.fit(Z[:n_train, enc])
-    rec_pca = X.copy()
-    rec_pca[:, enc] = pca.inverse_transform(pca.transform(Z[:, enc])) * scale[enc] + mean[enc]
-
-    def block(sl, r):
-        m = regression_metrics(Z[sl], (r[sl] - mean) / scale)  # standardised: channels weigh equally
-        pc = per_column(X[sl], r[sl])
-        m["physical"] = {c: {k: float(pc[k][i]) for k in METRIC_NAMES} for i, c in enumerate(channels)}
-        return m
-
-    test, train = slice(n_train, None), slice(0, n_train)
-    sd_test, sd_train = block(test, rec), block(train, rec)
-    pca_test, pca_train = block(test, rec_pca), block(train, rec_pca)
-    std_only = {k: sd_test[k] for k in METRIC_NAMES}
-    # R² is undefined on a channel that never changes in the held-out rows (a flag of an operation that
-    # the held-out hours happen not to hold): eq. 27 gives it 0 or 1 by scikit-learn's convention, which
-    # measures nothing. The mean over the channels that vary is reported beside the mean over all.
-    constant = [c for i, c in enumerate(channels) if np.ptp(X[n_train:, i]) == 0]
-    varying = [c for c in channels if c not in constant]
-    r2_varying = float(np.mean([sd_test["physical"][c]["r2"] for c in varying])) if varying else float("nan")
-    metrics_json = {
-        **std_only,
-        "standardized": std_only,
-        "r2_varying": r2_varying,
-        "constant_held_out": constant,
-        "physical": sd_test["physical"],
-        "pca": {
-            **{k: pca_test[k] for k in METRIC_NAMES},
-            "physical": pca_test["physical"],
-            "train": {k: pca_train[k] for k in METRIC_NAMES},
-            "explained_variance_ratio": float(np.sum(pca.explained_variance_ratio_)),
-        },
-        "train": {k: sd_train[k] for k in METRIC_NAMES},
-        "target": target,
-        "action": action,
-        "channels": channels,
-        "n_train": n_train,
-        "n_test": n - n_train,
-        "n_channels": len(channels),
+def _metrics_document(rows: _Rows, model, table: Table1, explicit: list[str], limits: dict | None) -> dict:
+    """``metrics.json``: Table 1, the data and the model, the focus channels' limits."""
+    doc = {
+        **table.document(),
+        "target": rows.table.target,
+        "action": rows.table.action,
+        "channels": rows.channels,
+        "n_train": rows.n_train,
+        "n_test": rows.n_test,
+        "n_channels": len(rows.channels),
         "code_dim": model.code_dim,
         "n_codes": model.n_codes,
         "explicit": {f"code_{model.code_dim + j}": c for j, c in enumerate(explicit)},
-        "n_dropped_nan": n_dropped,
+        "n_dropped_nan": rows.n_dropped,
         "fit_seconds": model.fit_seconds_,
         "params": model.get_params(),
     }
-    limits = None
-    if focus:
-        r2_focus = {c: sd_test["physical"][c]["r2"] for c in focus}
-        limits = {"focus_channels": focus, "r2": r2_focus, "r2_min": float(min(r2_focus.values()))}
-        if spec is not None:
-            limits["decoded"] = limit_fidelity(spec, X_test[:, safe_idx], rec[n_train:, safe_idx])
-            # a reference for it: the logs through a centred 3-s running median (per run), a mild denoiser.
-            # Seconds that flicker across a threshold with the measurement noise are lost by it, as by any
-            # denoising reconstruction
-            smooth = (
-                pd.DataFrame(X_test[:, safe_idx])
-                .groupby(logs["run"].to_numpy()[n_train:])
-                .transform(lambda s: s.rolling(3, center=True, min_periods=1).median())
-            )
-            limits["logs_median_3s"] = limit_fidelity(spec, X_test[:, safe_idx], smooth.to_numpy())
-            limits["definition"] = (
-                "held-out rows: the logged safety channels and the same rows encoded and decoded, each "
-                "judged by the reward's thresholds; recall = seconds violated in both / in the logs, "
-                f"precision = / after decoding; concerns with fewer than {MIN_SUPPORT} logged seconds are "
-                "not scored; 'logs_median_3s': the same for the logs through a centred 3-s running median "
-                "(per run), what a mild denoiser keeps of the logged violations"
-                + ("; the safety channels are carried explicitly, so decoding gives them back exactly"
-                   if explicit else "")
-            )  # fmt: skip
-        metrics_json["limits"] = limits
+    if limits is not None:
+        doc["limits"] = limits
+    return doc
 
-    if params.line_memory:
-        model.line_memory_ = _line_memory(model, logs, table, target, action, n_train)
-        log(f"sdae: line memory of {target!r} with tau {model.line_memory_.tau_s:g} s (velocity R² "
-            f"{model.line_memory_.r2[str(int(model.line_memory_.tau_s))]:.3f})")  # fmt: skip
-        metrics_json["line_memory"] = model.line_memory_.to_dict()
 
-    # files
+def _flat_metrics(rows: _Rows, model, table: Table1, limits: dict | None, spec) -> dict[str, float]:
+    """The tracker's flat metrics: Table 1, the data and the model, the focus channels' limits."""
+    flat = table.flat(rows.table.target)
+    flat.update(
+        n_train=float(rows.n_train),
+        n_test=float(rows.n_test),
+        n_channels=float(len(rows.channels)),
+        code_dim=float(model.code_dim),
+        n_codes=float(model.n_codes),
+        n_dropped_nan=float(rows.n_dropped),
+        fit_seconds=float(model.fit_seconds_),
+    )
+    if limits is not None:
+        flat.update(flat_limits(limits, spec.concerns if spec is not None else ()))
+    return flat
+
+
+def _write_files(outdir: Path, model, rows: _Rows, codes: np.ndarray, metrics_json: dict) -> list[Path]:
+    """``model.pt``, ``codes.parquet`` (the data facts, the codes, the line memory, the action),
+    ``metrics.json`` and ``curve.csv``."""
+    action, logs = rows.table.action, rows.logs
     model_path = model.save(outdir / "model.pt")
     codes_df = logs[list(FACT_COLUMNS)].copy()  # the data facts travel with the codes
     for i in range(model.n_codes):  # the learned code, then the explicit channels (standardised)
         codes_df[f"code_{i}"] = codes[:, i]
     if model.line_memory_ is not None:
-        codes_df[LINE_MEMORY] = model.line_memory_.over_logs(logs[target].to_numpy(float), logs["run"])
+        codes_df[LINE_MEMORY] = model.line_memory_.over_logs(
+            logs[rows.table.target].to_numpy(float), logs["run"]
+        )
     codes_df[action] = logs[action].to_numpy(dtype=float)
     codes_path, metrics_path = outdir / "codes.parquet", outdir / "metrics.json"
     curve_path = outdir / "curve.csv"
@@ -358,88 +347,119 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
     write_json(metrics_path, metrics_json)
     curve = pd.DataFrame(model.history_, columns=["phase", "epoch", "train_loss", "val_loss"])
     write_csv(curve_path, curve)
+    return [model_path, codes_path, metrics_path, curve_path]
 
+
+def _figure(path: Path, rows: _Rows, recon: Reconstruction, table: Table1, code_dim: int, explicit) -> Path:
+    """``reconstruction.png``: the shown channels over the first 30 min of the held-out rows."""
+    channels, target, n_train = rows.channels, rows.table.target, rows.n_train
     shown_why = _channels_to_show(
-        channels, target, Z[:n_train], [sd_test["physical"][c]["r2"] for c in channels], constant=constant
+        channels, target, recon.Z[:n_train], [table.r2(c) for c in channels], constant=table.constant
     )
     shown, why = [c for c, _ in shown_why], [w for _, w in shown_why]
-    idx = [channels.index(c) for c in shown]
-    w = slice(n_train, min(n, n_train + 1800))  # the first 30 min (at 1 Hz) of the held-out part
-    ts = logs["timestamp"].iloc[w]
+    idx = rows.index(shown)
+    w = slice(n_train, min(len(rows.logs), n_train + 1800))  # the first 30 min (at 1 Hz) of the held-out part
+    ts = rows.logs["timestamp"].iloc[w]
     if np.issubdtype(ts.dtype, np.datetime64):
         tmin = (ts - ts.iloc[0]).dt.total_seconds().to_numpy() / 60.0
         start = str(ts.iloc[0])
     else:
         tmin = np.arange(len(ts)) / 60.0
         start = f"row {n_train}"
-    fig_path = outdir / "reconstruction.png"
     _plot_reconstruction(
-        fig_path,
+        path,
         tmin,
-        X[w][:, idx],
-        rec[w][:, idx],
-        rec_pca[w][:, idx],
+        recon.X[w][:, idx],
+        recon.sdae[w][:, idx],
+        recon.pca[w][:, idx],
         shown,
         why,
-        table.units(shown),
-        {
-            "sdae": [sd_test["physical"][c]["r2"] for c in shown],
-            "pca": [pca_test["physical"][c]["r2"] for c in shown],
-        },
-        f"SDAE ({len(channels)} channels → {model.code_dim} codes"
+        rows.table.units(shown),
+        {"sdae": [table.r2(c) for c in shown], "pca": [table.pca_r2(c) for c in shown]},
+        f"SDAE ({len(channels)} channels → {code_dim} codes"
         + (f" + {len(explicit)} carried" if explicit else "")
         + f") on held-out data from {start}; "
-        f"mean R² SDAE {sd_test['r2']:.3f}, PCA-{model.code_dim} {pca_test['r2']:.3f}",
-        model.code_dim,
+        f"mean R² SDAE {table.sdae['r2']:.3f}, PCA-{code_dim} {table.pca['r2']:.3f}",
+        code_dim,
     )
+    return path
 
-    flat = {k: sd_test[k] for k in METRIC_NAMES}
-    flat.update({f"pca_{k}": pca_test[k] for k in METRIC_NAMES})
-    flat.update({f"train_{k}": sd_train[k] for k in METRIC_NAMES})
-    flat.update({f"pca_train_{k}": pca_train[k] for k in METRIC_NAMES})
-    if target in channels:
-        flat.update({f"target_{k}": sd_test["physical"][target][k] for k in METRIC_NAMES})
-        flat.update({f"pca_target_{k}": pca_test["physical"][target][k] for k in METRIC_NAMES})
-    r2s = [sd_test["physical"][c]["r2"] for c in channels]
-    flat["r2_min_channel"] = float(min(r2s))
-    flat["r2_varying"] = r2_varying
-    flat["n_constant_held_out"] = float(len(constant))
-    flat.update({f"r2_{c}": sd_test["physical"][c]["r2"] for c in channels})
-    flat.update(
-        n_train=float(n_train),
-        n_test=float(n - n_train),
-        n_channels=float(len(channels)),
-        code_dim=float(model.code_dim),
-        n_codes=float(model.n_codes),
-        n_dropped_nan=float(n_dropped),
-        fit_seconds=float(model.fit_seconds_),
-    )
-    if limits is not None:
-        flat["limits_r2_min"] = limits["r2_min"]
-        if "decoded" in limits:
-            flat.update(flat_fidelity(limits["decoded"], "limits_decoded", spec.concerns))
-            flat.update(flat_fidelity(limits["logs_median_3s"], "limits_logs_median_3s", spec.concerns))
-            log(f"sdae: held-out violations seen after decoding (recall/precision, logged s): "
-                f"{fidelity_line(limits['decoded'], spec.concerns)}; the logs' centred 3-s median: "
-                f"{fidelity_line(limits['logs_median_3s'], spec.concerns)}")  # fmt: skip
+
+def _loss_curves(history: list[dict]) -> dict[str, list[float]]:
+    """The fit's train and val loss per phase (pre-training layers, fine-tuning), for the tracker."""
     curves = {}
-    for phase in dict.fromkeys(r["phase"] for r in model.history_):
-        rows = [r for r in model.history_ if r["phase"] == phase]
+    for phase in dict.fromkeys(r["phase"] for r in history):
+        rows = [r for r in history if r["phase"] == phase]
         curves[f"sdae_{phase}_train_loss"] = [r["train_loss"] for r in rows]
         curves[f"sdae_{phase}_val_loss"] = [r["val_loss"] for r in rows]
-    log(
-        f"sdae: held-out R² {sd_test['r2']:.4f} EVS {sd_test['evs']:.4f} "
-        + (f"({r2_varying:.4f} without {', '.join(constant)}, constant held out) " if constant else "")
-        + f"(PCA-{model.code_dim}: R² {pca_test['r2']:.4f} EVS {pca_test['evs']:.4f}); "
-        f"worst channel R² {min(r2s):.3f}"
+    return curves
+
+
+def _summary(table: Table1, limits: dict | None, code_dim: int, seconds: float) -> str:
+    """The stage's last log line: held-out R² and EVS beside the floor's, the worst channels."""
+    sd, pca, constant = table.sdae, table.pca, table.constant
+    return (
+        f"sdae: held-out R² {sd['r2']:.4f} EVS {sd['evs']:.4f} "
+        + (f"({table.r2_varying:.4f} without {', '.join(constant)}, constant held out) " if constant else "")
+        + f"(PCA-{code_dim}: R² {pca['r2']:.4f} EVS {pca['evs']:.4f}); "
+        f"worst channel R² {table.r2_min_channel:.3f}"
         + (f", worst focus channel R² {limits['r2_min']:.3f}" if limits else "")
-        + f"; {time.perf_counter() - t_start:.1f} s in all"
+        + f"; {seconds:.1f} s in all"
     )
+
+
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``sdae`` (see the module docstring)."""
+    from pplc.seeding import torch_session
+
+    with torch_session(seed, threads):  # inference after fitting runs seeded and on these threads too
+        return _fit_and_score(inputs, Path(outdir), params, seed, threads, log)
+
+
+def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int, log) -> StageResult:
+    """Read, weigh, fit, score (Table 1, the limits), fit the line memory, write the files and the figure."""
+    t_start = time.perf_counter()
+    rows = _read_rows(inputs, log)
+    target, n_train = rows.table.target, rows.n_train
+    spec, focus = _focus(inputs, rows)
+    weights = _weights(params, rows, spec, focus, log)
+    explicit = focus if params.carry_focus else []
+    model = _fit(rows, params, weights, explicit, seed, threads, log)
+
+    recon = Reconstruction.of(model, rows.X, rows.channels, explicit, n_train, seed)
+    table = Table1.score(recon, rows.channels, n_train)
+    safe_idx = rows.index(spec.channels) if spec is not None else []
+    limits = focus_limits(
+        table,
+        focus,
+        spec,
+        recon.X[n_train:, safe_idx],
+        recon.sdae[n_train:, safe_idx],
+        rows.logs["run"].to_numpy()[n_train:],
+        carried=bool(explicit),
+    )
+    metrics_json = _metrics_document(rows, model, table, explicit, limits)
+
+    if params.line_memory:
+        model.line_memory_ = _line_memory(model, rows.logs, rows.table, target, rows.table.action, n_train)
+        log(f"sdae: line memory of {target!r} with tau {model.line_memory_.tau_s:g} s (velocity R² "
+            f"{model.line_memory_.r2[str(int(model.line_memory_.tau_s))]:.3f})")  # fmt: skip
+        metrics_json["line_memory"] = model.line_memory_.to_dict()
+
+    artifacts = _write_files(outdir, model, rows, recon.codes, metrics_json)
+    artifacts.append(_figure(outdir / "reconstruction.png", rows, recon, table, model.code_dim, explicit))
+
+    flat = _flat_metrics(rows, model, table, limits, spec)
+    if limits is not None and "decoded" in limits:
+        log(f"sdae: held-out violations seen after decoding (recall/precision, logged s): "
+            f"{fidelity_line(limits['decoded'], spec.concerns)}; the logs' centred 3-s median: "
+            f"{fidelity_line(limits['logs_median_3s'], spec.concerns)}")  # fmt: skip
+    log(_summary(table, limits, model.code_dim, time.perf_counter() - t_start))
     return StageResult(
         metrics=flat,
-        params={"n_channels": len(channels)},
-        artifacts=[model_path, codes_path, metrics_path, curve_path, fig_path],
-        curves=curves,
+        params={"n_channels": len(rows.channels)},
+        artifacts=artifacts,
+        curves=_loss_curves(model.history_),
     )
 
 
