@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 from conftest import ROLE_ARGS, run_pplc, synthetic_logs
 
+from pplc.cleaning import hampel, interpolate_short_gaps, mask_stuck
 from pplc.cli import main
-from pplc.ingest import hampel, interpolate_short_gaps, mask_stuck
 
 
 def _ingest(tmp_path, df=None, *, name="logs.csv", extra=(), raw_text=None):

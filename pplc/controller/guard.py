@@ -16,7 +16,7 @@ acted on:
 - **plausibility**: a reading outside the training range of the channel
   widened by ``plausible_margin`` of that range on each side is not a
   measurement (a sensor fault, a unit error, a gross spike).
-- **spikes**: ingest's Hampel filter (:func:`pplc.ingest.hampel`): median
+- **spikes**: ingest's Hampel filter (:func:`pplc.cleaning.hampel`): median
   and MAD over ``2 * hampel_half_window + 1`` seconds, the same ``n_sigma``,
   the same sigma floor (the channel's typical one-step change) and the same
   ``min_share`` of its 1-99 % range. Online the window can only trail the
@@ -27,7 +27,7 @@ acted on:
   the reading is judged exactly as ingest judged it; where the verdict
   differs, :attr:`Check.fix` carries that row repaired as ingest would have,
   for the controller to re-encode into its history.
-- **stuck sensors**: ingest's rule (:func:`pplc.ingest.mask_stuck`): in a
+- **stuck sensors**: ingest's rule (:func:`pplc.cleaning.mask_stuck`): in a
   channel that changes on most seconds, ``stuck_run_s`` identical values are a
   stuck sensor.
 - **dropouts**: a missing, non-numeric, non-finite or implausible value is
@@ -58,7 +58,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pplc.ingest import FLAG_MAX_LEVELS, STUCK_MIN_CHANGE_SHARE
+from pplc.cleaning import FLAG_MAX_LEVELS, STUCK_MIN_CHANGE_SHARE
 from pplc.ingest import Params as IngestParams
 from pplc.io import UserInputError, read_json
 
