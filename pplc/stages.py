@@ -15,7 +15,7 @@ STAGE_MODULES: dict[str, str] = {
     "ingest": "pplc.ingest",
     "screen": "pplc.screen",
     "sdae": "pplc.sdae.stage",
-    "som": "pplc.som",
+    "som": "pplc.som.stage",
     "reward": "pplc.reward.stage",
     "dynamics": "pplc.dynamics.stage",
     "dynamics-compare": "pplc.dynamics.compare",

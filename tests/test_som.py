@@ -13,11 +13,11 @@ import pandas as pd
 import pytest
 from minisom import MiniSom
 
-from pplc import som as som_stage
 from pplc.io import write_json
 from pplc.params import parse
 from pplc.runs import chronological_split, run_ids
 from pplc.som import SOM, best_matching_units, contribution_degrees
+from pplc.som import stage as som_stage
 
 TARGET = "slurry_cv_pct"
 ACTION = "swing_speed_setpoint_m_min"
