@@ -27,17 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
-from pplc import params as P
 from pplc.agents.params import AgentParams, Params
 from pplc.envs.inputs import WORLD_INPUTS, load_world
 from pplc.io import UserInputError, atomic_path, write_csv, write_json
 from pplc.stage import Input, Stage, StageResult
 
 
-def agent_params(params: Params) -> dict:
-    """The keys the trainer takes (those of :class:`AgentParams`)."""
-    names = {f.name for f in dataclasses.fields(AgentParams)}
-    return {k: v for k, v in P.as_dict(params).items() if k in names}
+def agent_params(params: Params) -> AgentParams:
+    """The trainer's parameters: the :class:`AgentParams` part of the stage's ``params`` (a subclass),
+    checked once already, so handed on as they are."""
+    return AgentParams(**{f.name: getattr(params, f.name) for f in dataclasses.fields(AgentParams)})
 
 
 def _logged(inputs, params: Params, log):
