@@ -41,7 +41,6 @@ _WHERE = {
     "INFO_MEANS": "train",
     "INFO_SUMS": "train",
     "TrainResult": "train",
-    "learner_seeds": "train",
     "train": "train",
 }
 __getattr__ = exports(__name__, _WHERE)

@@ -60,16 +60,6 @@ class TrainResult:
     action_low: list[float]
     action_high: list[float]
 
-    def env_action(self, a):
-        """An actor's output in [-1, 1] in the env's action units."""
-        low, high = np.asarray(self.action_low), np.asarray(self.action_high)
-        return low + (np.asarray(a) + 1.0) * 0.5 * (high - low)
-
-
-def learner_seeds(seed: int, n: int) -> list[int]:
-    """``n`` independent learner seeds from a stage seed (``numpy.random.SeedSequence``)."""
-    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(int(seed)).spawn(int(n))]
-
 
 def derived_seed(seed: int, *key: int) -> int:
     """A 32-bit seed of stream ``key`` of learner ``seed``: depends on nothing else."""
