@@ -1,10 +1,16 @@
-"""Shared fixtures: small synthetic monitoring logs and a CLI runner."""
+"""Shared fixtures: small synthetic monitoring logs, a CLI runner and a real ``mlflow server``."""
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
+import signal
+import socket
 import subprocess
 import sys
+import time
+import urllib.request
 from pathlib import Path
 
 import numpy as np
@@ -134,3 +140,51 @@ def spec():
         threshold=np.array([8.0, 8.0, 8.0, 8.0, 2.0]),
         alarm=np.array([9.5, 9.5, 9.5, 9.5, np.nan]),
     )
+
+
+def mlflow_api(port: int, path: str, body=None) -> dict:
+    """One call of the MLflow REST API of the server on 127.0.0.1:``port`` (POST when ``body`` is given)."""
+    url = f"http://127.0.0.1:{port}/api/2.0/mlflow/{path}"
+    data = json.dumps(body).encode() if body is not None else None
+    req = urllib.request.Request(url, data=data, headers={"Content-Type": "application/json"})
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextlib.contextmanager
+def mlflow_server(store_uri: str, ready: str, timeout_s: float = 120):
+    """A real ``mlflow server`` on 127.0.0.1 over ``store_uri``; yields its port.
+
+    It is up once the API answers ``ready`` (a GET path of :func:`mlflow_api`, e.g. the experiment
+    the test reads), waited for up to ``timeout_s``. Its process group is ended on the way out:
+    the server's job consumers outlive its own PID.
+    """
+    port = _free_port()
+    proc = subprocess.Popen(
+        [str(Path(sys.executable).parent / "mlflow"), "server", "--host", "127.0.0.1", "--port", str(port),
+         "--workers", "1", "--backend-store-uri", store_uri],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+    )  # fmt: skip
+    try:
+        deadline = time.time() + timeout_s
+        while True:
+            try:
+                mlflow_api(port, ready)
+                break
+            except OSError:
+                if time.time() > deadline or proc.poll() is not None:
+                    raise
+                time.sleep(1)
+        yield port
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)

@@ -8,24 +8,16 @@ README's link adds ``workflowType=machine_learning`` for the UI's own switch.
 
 from __future__ import annotations
 
-import json
 import os
-import signal
-import socket
-import subprocess
-import sys
-import time
-import urllib.request
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import mlflow_server
 from mlflow.tracking import MlflowClient
 from test_report import browse
 
 from pplc import tracking
-
-MLFLOW = str(Path(sys.executable).parent / "mlflow")
 
 
 @pytest.fixture(autouse=True)
@@ -67,43 +59,13 @@ def _log_tiny_run(root) -> str:
     return tracking.ensure_experiment(root, "pplc")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture
 def server(tmp_path):
     """``mlflow server`` on 127.0.0.1 over a store the tracking code made; (port, experiment id)."""
     root = tmp_path / "results"
     exp_id = _log_tiny_run(root)
-    port = _free_port()
-    proc = subprocess.Popen(
-        [MLFLOW, "server", "--host", "127.0.0.1", "--port", str(port), "--workers", "1",
-         "--backend-store-uri", tracking.tracking_uri(root)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-        start_new_session=True,  # the server's job consumers outlive its own PID: end the group
-    )  # fmt: skip
-    try:
-        deadline = time.time() + 120
-        url = f"http://127.0.0.1:{port}/api/2.0/mlflow/experiments/get?experiment_id={exp_id}"
-        while True:
-            try:
-                with urllib.request.urlopen(url, timeout=5) as r:
-                    json.loads(r.read())
-                break
-            except OSError:
-                if time.time() > deadline or proc.poll() is not None:
-                    raise
-                time.sleep(1)
+    with mlflow_server(tracking.tracking_uri(root), ready=f"experiments/get?experiment_id={exp_id}") as port:
         yield port, exp_id
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
 
 
 #: The README's links: the runs table sorted by name (MLflow nests child runs only when the table

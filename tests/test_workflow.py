@@ -4,18 +4,15 @@ from __future__ import annotations
 
 import json
 import os
-import signal
-import socket
 import subprocess
 import sys
 import time
-import urllib.request
 from pathlib import Path
 
 import pandas as pd
 import pytest
 import yaml
-from conftest import ROOT
+from conftest import ROOT, mlflow_api, mlflow_server
 
 SNAKEMAKE = str(Path(sys.executable).parent / "snakemake")
 
@@ -114,52 +111,12 @@ def test_user_data_goes_through_the_workflow(user_data_run):
     assert not (user_data_run / "raw").exists()  # the plant is never needed for user data
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _api(port, path, body=None):
-    url = f"http://127.0.0.1:{port}/api/2.0/mlflow/{path}"
-    data = json.dumps(body).encode() if body is not None else None
-    req = urllib.request.Request(url, data=data, headers={"Content-Type": "application/json"})
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read())
-
-
 def test_mlflow_server_shows_the_workflow_runs(user_data_run):
-    port = _free_port()
-    mlflow = str(Path(sys.executable).parent / "mlflow")
     uri = f"sqlite:///{user_data_run / 'mlflow.db'}"
-    proc = subprocess.Popen(
-        [
-            mlflow,
-            "server",
-            "--host",
-            "127.0.0.1",
-            "--port",
-            str(port),
-            "--workers",
-            "1",
-            "--backend-store-uri",
-            uri,
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,  # the server's job consumers outlive its own PID: end the group
-    )
-    try:
-        deadline = time.time() + 90
-        while True:
-            try:
-                exp = _api(port, "experiments/get-by-name?experiment_name=pplc-test")["experiment"]
-                break
-            except OSError:
-                if time.time() > deadline or proc.poll() is not None:
-                    raise
-                time.sleep(1)
-        runs = _api(port, "runs/search", {"experiment_ids": [exp["experiment_id"]]})["runs"]
+    by_name = "experiments/get-by-name?experiment_name=pplc-test"
+    with mlflow_server(uri, ready=by_name) as port:
+        exp = mlflow_api(port, by_name)["experiment"]
+        runs = mlflow_api(port, "runs/search", {"experiment_ids": [exp["experiment_id"]]})["runs"]
         by_rule = {}
         for run in runs:
             tags = {t["key"]: t["value"] for t in run["data"].get("tags", [])}
@@ -172,12 +129,6 @@ def test_mlflow_server_shows_the_workflow_runs(user_data_run):
         report = json.loads((user_data_run / "clean" / "report.json").read_text())
         assert metrics["rows_out"] == report["rows_out"]
         assert by_rule["workflow"][0]["info"]["status"] == "FINISHED"
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
 
 
 @pytest.fixture(scope="module")
