@@ -2,6 +2,7 @@
 #   make reproduce   install (if needed) and run the whole study (snakemake --cores 2)
 #   make test        install (if needed) and run the test suite
 #   make reproduce PROFILE=slurm   the study through a Snakemake profile (workflow/profiles/slurm)
+#   make unlock      after a study was killed: remove Snakemake's lock, then run the same command again
 #   make test-slurm  the smoke DAG on a single-node SLURM cluster started here (root; docs/slurm.md)
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -12,7 +13,7 @@ CORES ?= 2
 PROFILE ?=
 STAMP := $(VENV)/.pplc-installed
 
-.PHONY: setup chromium reproduce test test-slurm lint smoke report clean-results
+.PHONY: setup chromium reproduce test test-slurm lint smoke unlock report clean-results
 
 setup: $(STAMP) chromium
 
@@ -62,6 +63,9 @@ lint: setup
 
 smoke: setup
 	$(VENV)/bin/snakemake --cores $(CORES) --configfile tests/smoke.yaml
+
+unlock: setup
+	$(VENV)/bin/snakemake --unlock
 
 report: setup
 	$(VENV)/bin/snakemake --cores 1 --report results/report.html
