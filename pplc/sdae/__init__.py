@@ -1,4 +1,4 @@
-"""Feature extraction, source §3.1.2: a stacked denoising autoencoder to 7 codes.
+"""Feature extraction, source §3.1.2: a stacked denoising autoencoder to codes of ``code_dim`` (source: 7).
 
 - :mod:`pplc.sdae.estimator` — :class:`SDAE`, the scikit-learn-style estimator
   (torch; eq. 5-8);
