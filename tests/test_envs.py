@@ -300,28 +300,14 @@ def test_default_rate_limit_is_the_operators_percentile(world):
 
 
 # --------------------------------------------------------------------------- #
-# beyond the source: MOPO's penalty, MOReL's halt
+# beyond the source: MOPO's penalty
 # --------------------------------------------------------------------------- #
-def test_uncertainty_penalty_and_halt(world):
+def test_uncertainty_penalty(world):
     base = rollout(LearnedDredgerEnv(world=world, horizon=20), 4, 15)
     pen = rollout(LearnedDredgerEnv(world=world, horizon=20, uncertainty_penalty=3.0), 4, 15)
     for (_, rb, *_, ib), (_, rp, *_, ip) in zip(base[1:], pen[1:]):
         assert ip["uncertainty_penalty"] == pytest.approx(3.0 * ib["ensemble_std"])
         assert rp == pytest.approx(rb - 3.0 * ib["ensemble_std"])
-    # the threshold: the largest spread of held-out one-step predictions
-    rows = window_ends(world.frame, 7, 1)["test"]
-    members = world.model.predict_members(
-        world.codes[rows[:, None] + np.arange(-6, 1)], world.setpoints[rows]
-    )
-    assert world.max_heldout_spread == pytest.approx(members.std(0, ddof=1).mean(1).max(), rel=1e-5)
-    env = LearnedDredgerEnv(world=world, horizon=200, halt_on_uncertainty=True)
-    env.reset(seed=0)
-    for _ in range(200):  # full swing speed all the way: off the data, the spread grows
-        _, _, terminated, truncated, info = env.step(np.array([1.0], np.float32))
-        assert terminated == (info["ensemble_std"] > world.max_heldout_spread)
-        if terminated or truncated:
-            break
-    assert terminated and not truncated
 
 
 # --------------------------------------------------------------------------- #

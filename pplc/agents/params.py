@@ -133,7 +133,6 @@ class Params(AgentParams):
     transition_noise: float = option("transition_noise")
     sample_member: bool = option("sample_member")
     uncertainty_penalty: float = option("uncertainty_penalty")
-    halt_on_uncertainty: bool = option("halt_on_uncertainty")
     bounded: bool | None = option("bounded")
     rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")
     rate_limit_percentile: float = option("rate_limit_percentile")

@@ -347,7 +347,7 @@ def train(
                         if second < hold - 1 and (term | trunc).any():
                             raise RuntimeError(
                                 "an episode ended inside a decision interval: a held action needs "
-                                "episodes that run whole decisions (no halt)"
+                                "episodes that run whole decisions"
                             )
                     next_obs = torch.tensor(next_np, dtype=torch.float32)
                     rew_t = torch.from_numpy(rew.astype(np.float32))

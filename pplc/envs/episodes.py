@@ -83,8 +83,6 @@ class EpisodeBatch:
         model = world.model
         if options.world.sample_member and model.ensemble_size < 2:
             raise ValueError("sample_member needs an ensemble (K > 1)")
-        # MOReL's threshold, from the held-out codes; computed here once so a step never waits for it
-        self.halt_spread = world.max_heldout_spread if options.training.halt_on_uncertainty else np.inf
         self.noise_std = options.world.transition_noise * world.residual_std
         self.history = torch.zeros(self.n, world.window, world.code_dim)
         self.setpoint = np.zeros(self.n)
@@ -168,6 +166,6 @@ class EpisodeBatch:
             "ensemble_std": spread,
             "safety_channels": decoded[:, :-1].copy(),
         }
-        terminated = spread > self.halt_spread
+        terminated = np.zeros(n, dtype=bool)  # the learned world never ends an episode early
         truncated = self.t >= self.options.horizon
         return self.observe(), parts["reward"] - penalty, terminated, truncated, info

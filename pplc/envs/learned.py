@@ -18,9 +18,7 @@ channels of the last and the next code (§4.3.2, eq. 14-19).
   ensemble spread (MOPO; λ = 0 by default).
 - **Episodes** of ``horizon`` steps (Table 4: 500; ``truncated`` after), each
   starting from a training window inside one run that ends while the operator
-  dredges, at the operator's setpoint there; ``terminated`` only with
-  ``halt_on_uncertainty`` (MOReL), when the spread exceeds the largest one of
-  held-out one-step predictions.
+  dredges, at the operator's setpoint there; never ``terminated``.
 
 ``info`` of a step (flat, so a vector env stacks it): ``tendency`` (r^j, eq.
 17), ``safety`` (r^s, eq. 18), ``uncertainty_penalty`` (what was subtracted),

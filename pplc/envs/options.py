@@ -7,8 +7,8 @@ config key is in the ``agents:`` section (``agents.transition_noise``, ...):
   noise, member sampling, the bound on the state, the setpoint's rate limit).
   The agents train in it, and the evaluation judges every controller in the
   same world, so it reads these and nothing else;
-- :class:`TrainingOptions`: what shapes only the training reward and
-  episodes (MOPO's uncertainty penalty, MOReL's halt), beyond the source.
+- :class:`TrainingOptions`: what shapes only the training reward
+  (MOPO's uncertainty penalty), beyond the source.
 
 A stage's ``Params`` takes an option as a field made by :func:`option`
 (its default, doc, range and config key as declared here), and reads the
@@ -101,12 +101,9 @@ class WorldOptions(_Options):
 
 @dataclass(frozen=True)
 class TrainingOptions(_Options):
-    """What shapes only the training reward and episodes (beyond the source, off by default).
+    """What shapes only the training reward (beyond the source, off by default).
 
-    - ``uncertainty_penalty``: λ of MOPO, reward minus λ × the ensemble spread;
-    - ``halt_on_uncertainty``: terminate (MOReL) once the spread exceeds the
-      largest spread of the held-out one-step predictions
-      (:attr:`~pplc.envs.world.LearnedWorld.max_heldout_spread`).
+    - ``uncertainty_penalty``: λ of MOPO, reward minus λ × the ensemble spread.
     """
 
     uncertainty_penalty: float = param(
@@ -114,11 +111,6 @@ class TrainingOptions(_Options):
         "Beyond the source: MOPO's lambda, reward minus lambda times the ensemble spread.",
         minimum=0,
         config="agents.uncertainty_penalty",
-    )
-    halt_on_uncertainty: bool = param(
-        False,
-        "Beyond the source: MOReL's halt, end an episode when the spread leaves the held-out range.",
-        config="agents.halt_on_uncertainty",
     )
 
     def __post_init__(self):

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import warnings
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -197,24 +196,3 @@ class LearnedWorld:
     def windows(self, rows) -> torch.Tensor:
         """Raw code windows (N, window, code_dim) float32 ending at ``rows``."""
         return torch.from_numpy(stack_windows(self.codes, np.asarray(rows), self.window))
-
-    @cached_property
-    def max_heldout_spread(self) -> float:
-        """The largest ensemble spread (mean over codes of the members' std) on held-out one-step predictions.
-
-        Over every window of the codes' test split (MOReL's threshold of the
-        unknown, used by ``halt_on_uncertainty``); computed once, on first use.
-        """
-        if self.model.ensemble_size < 2:
-            raise ValueError("halting on uncertainty needs an ensemble (K > 1)")
-        rows = window_ends(self.frame, self.window, 1)["test"]
-        if len(rows) == 0:
-            raise ValueError("the codes' test split holds no window to measure the held-out spread on")
-        spread = 0.0
-        with torch.inference_mode():
-            for i in range(0, len(rows), 4096):
-                chunk = rows[i : i + 4096]
-                a = torch.from_numpy(self.setpoints[chunk].astype(np.float32))
-                members = self.model.members_torch(self.windows(chunk), a)
-                spread = max(spread, float(members.std(0).mean(1).max()))
-        return spread

@@ -795,11 +795,6 @@ properties:
         minimum: 0
         default: 0.0
         description: 'Beyond the source: MOPO''s lambda, reward minus lambda times the ensemble spread.'
-      halt_on_uncertainty:
-        type: boolean
-        default: false
-        description: 'Beyond the source: MOReL''s halt, end an episode when the spread leaves the held-out
-          range.'
       bounded:
         type:
         - boolean
