@@ -532,3 +532,34 @@ def test_tradeoff_script_runs_the_stage_for_each_setting(small, tmp_path):
     # a missing input is one line naming the file
     bad = subprocess.run([*cmd[:3], str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "logs.parquet" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_stage_with_the_line_memory_writes_it_after_the_code(small, tmp_path):
+    """line_memory: the codes end with M1 of the target per run, its tau chosen by M2 on the training rows."""
+    from pplc.line_memory import exponential_mean
+
+    df, sel = small
+    inputs = write_clean(tmp_path / "clean", df, TARGET, ACTION, safety=SAFETY)
+    (tmp_path / "selected.json").write_text(json.dumps(sel))
+    inputs = {**inputs, "selected": tmp_path / "selected.json"}
+    lines = []
+    run(
+        inputs,
+        tmp_path / "sdae",
+        parse(Params, {**FAST, "finetune_epochs": 2, "line_memory": True}),
+        log=lines.append,
+    )
+    model = SDAE.load(tmp_path / "sdae" / "model.pt")
+    lm = model.line_memory_
+    assert lm is not None and lm.channel == TARGET and model.n_state == model.n_codes + 1
+    assert str(int(lm.tau_s)) == max(lm.r2, key=lm.r2.get)
+    codes = pd.read_parquet(tmp_path / "sdae" / "codes.parquet")
+    assert list(codes.columns[-2:]) == ["line_memory", ACTION]
+    clean = pd.read_parquet(inputs["logs"]).set_index("timestamp").loc[codes["timestamp"]]
+    i = model.channels_.index(TARGET)
+    z = (clean[TARGET].to_numpy() - model.mean_[i]) / model.scale_[i]
+    np.testing.assert_allclose(codes["line_memory"], exponential_mean(z, codes["run"].to_numpy(), lm.tau_s))
+    state = codes[[c for c in codes.columns if c.startswith("code_")] + ["line_memory"]].to_numpy()
+    np.testing.assert_allclose(model.decode(state[:5]), model.decode(state[:5, :-1]))
+    assert json.loads((tmp_path / "sdae" / "metrics.json").read_text())["line_memory"]["tau_s"] == lm.tau_s
+    assert any("line memory of" in s for s in lines)
