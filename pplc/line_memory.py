@@ -105,8 +105,9 @@ class LineMemory:
         return None if not d else cls(**d)
 
     @classmethod
-    def fit(cls, channel: str, cv, velocity, setpoint, run, mean: float, scale: float,
-            candidates_s=CANDIDATES_S) -> LineMemory:  # fmt: skip
+    def fit(
+        cls, channel: str, cv, velocity, setpoint, run, mean: float, scale: float, candidates_s=CANDIDATES_S
+    ) -> LineMemory:
         """M2: the candidate ``tau`` whose memory best explains the velocity (largest R², training rows)."""
         cv, v, s = (np.asarray(x, dtype=np.float64) for x in (cv, velocity, setpoint))
         z = (cv - mean) / scale
