@@ -92,10 +92,9 @@ class LineMemory:
         Works on numpy arrays and torch tensors alike; a NaN ``m`` (no memory yet) starts at ``cv``.
         """
         z = self.standardise(cv)
-        nxt = m + (z - m) / self.tau_s
         if isinstance(m, float) and not math.isfinite(m):
             return float(z)
-        return nxt
+        return m + (z - m) / self.tau_s
 
     def to_dict(self) -> dict:
         return {k: v for k, v in asdict(self).items() if v is not None}
@@ -111,6 +110,8 @@ class LineMemory:
         """M2: the candidate ``tau`` whose memory best explains the velocity (largest R², training rows)."""
         cv, v, s = (np.asarray(x, dtype=np.float64) for x in (cv, velocity, setpoint))
         z = (cv - mean) / scale
+        if not len(candidates_s):
+            raise ValueError("the line memory needs at least one candidate time constant")
         scores = {}
         for tau in candidates_s:
             m = exponential_mean(z, run, float(tau))
@@ -118,7 +119,5 @@ class LineMemory:
             coef = np.linalg.lstsq(X, v, rcond=None)[0]
             resid = v - X @ coef
             scores[str(int(tau))] = float(1.0 - resid.var() / v.var()) if v.var() > 0 else 0.0
-        if not scores:
-            raise ValueError("the line memory needs at least one candidate time constant")
         tau = max(scores, key=lambda t: scores[t])
         return cls(channel=str(channel), tau_s=float(tau), mean=float(mean), scale=float(scale), r2=scores)

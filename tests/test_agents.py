@@ -248,17 +248,22 @@ def test_forward_samples_is_forward_on_the_repeated_states(hidden):
     torch.testing.assert_close(forward_samples(critic.params, obs, act[:, :, perm]), got[:, :, perm])
 
 
+def fill_two_seeds(lrn: Learner, g: torch.Generator, n: int = 20) -> None:
+    """``n`` random transitions into both seeds' buffers, with random priorities."""
+    for _ in range(n):
+        o = torch.randn(2, 2, generator=g)
+        lrn.buffer.add(
+            o, torch.rand(2, 1, generator=g), torch.randn(2, generator=g), o.flip(1), torch.zeros(2)
+        )
+    lrn.buffer.update_priorities(torch.arange(n).repeat(2, 1), torch.rand(2, n, generator=g))
+
+
 def test_one_update_follows_the_losses_by_autograd():
     """The hand-made gradients of an update are those of eq. 21 (IS-weighted, twin) and eq. 22."""
     cfg = resolve("td3", {"hidden": (8, 8), "delay": 1, "batch_size": 6})
     lrn = Learner(cfg, 2, 1, [torch.Generator().manual_seed(s) for s in (0, 1)])
     g = torch.Generator().manual_seed(2)
-    for _ in range(20):
-        o = torch.randn(2, 2, generator=g)
-        lrn.buffer.add(
-            o, torch.rand(2, 1, generator=g), torch.randn(2, generator=g), o.flip(1), torch.zeros(2)
-        )
-    lrn.buffer.update_priorities(torch.arange(20).repeat(2, 1), torch.rand(2, 20, generator=g))
+    fill_two_seeds(lrn, g)
     u = torch.rand(2, 6, generator=g, dtype=torch.float64)
     noise = torch.randn(2, 6, 10, 1, generator=g)
     idx, w = lrn.buffer.sample(u, 0.5)
@@ -288,12 +293,7 @@ def test_a_real_data_share_draws_that_many_logged_rows_of_every_batch():
     cfg = resolve("td3", {"hidden": (8, 8), "delay": 1, "batch_size": 8, "real_share": 0.25})
     lrn = Learner(cfg, 2, 1, [torch.Generator().manual_seed(s) for s in (0, 1)])
     g = torch.Generator().manual_seed(3)
-    for _ in range(20):
-        o = torch.randn(2, 2, generator=g)
-        lrn.buffer.add(
-            o, torch.rand(2, 1, generator=g), torch.randn(2, generator=g), o.flip(1), torch.zeros(2)
-        )
-    lrn.buffer.update_priorities(torch.arange(20).repeat(2, 1), torch.rand(2, 20, generator=g))
+    fill_two_seeds(lrn, g)
     n = 50
     logged = LoggedReplay(
         torch.randn(n, 2, generator=g) + 10.0,  # far from the model's rows: they cannot be confused

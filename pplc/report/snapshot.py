@@ -23,6 +23,7 @@ import pandas as pd
 
 from pplc.io import atomic_path, read_json, write_csv, write_json
 from pplc.report.evaluation import read_summary
+from pplc.report.markdown import table
 
 SNAPSHOT = Path("docs/results")
 #: What the snapshot keeps of ``eval/summary.csv``'s pooled rows.
@@ -121,41 +122,41 @@ def _controllers(rows: pd.DataFrame) -> list[str]:
     return [c for c in NAMES if c in seen] + sorted(seen - set(NAMES))
 
 
+def _table(rows: pd.DataFrame, run: dict, columns: list[str], cells) -> str:
+    """One row per controller (``cells(controller)``, after its name), then the run the figures come from."""
+    body = [[NAMES.get(c, c), *cells(c)] for c in _controllers(rows)]
+    return table(pd.DataFrame(body, columns=["controller", *columns])) + "\n" + _source(run) + "\n"
+
+
 def _front(rows: pd.DataFrame, run: dict) -> str:
-    head = (
-        "| controller | learned 500 s: m³/h | violation-s | plant 500 s: m³/h | violation-s "
-        "| plant 1 h: m³/h | violation-s |"
-    )
-    lines = [head, "|---|---|---|---|---|---|---|"]
-    for c in _controllers(rows):
-        cells = []
-        for env, horizon in SETTINGS:
-            for metric in ("production_m3_h", "violation_s_any"):
-                cells.append(_value(rows, c, env, horizon, metric, False) or "–")
-        lines.append(f"| {NAMES.get(c, c)} | " + " | ".join(cells) + " |")
-    lines.append("")
-    lines.append(_source(run))
-    return "\n".join(lines) + "\n"
+    columns = ["learned 500 s: m³/h", "violation-s", "plant 500 s: m³/h", "violation-s"]
+    columns += ["plant 1 h: m³/h", "violation-s"]
+
+    def cells(c):
+        return [
+            _value(rows, c, env, horizon, metric, False) or "–"
+            for env, horizon in SETTINGS
+            for metric in ("production_m3_h", "violation_s_any")
+        ]
+
+    return _table(rows, run, columns, cells)
 
 
 def _evaluation(rows: pd.DataFrame, run: dict) -> str:
-    head = (
-        "| controller | learned 500 s: production m³/h | violation s | plant 500 s: production | "
-        "violation s | plant 1 h: production | violation s | of them low velocity | blockages per h |"
-    )
-    lines = [head, "|---|---|---|---|---|---|---|---|---|"]
-    for c in _controllers(rows):
-        cells = []
-        for env, horizon in SETTINGS:
-            for metric in ("production_m3_h", "violation_s_any"):
-                cells.append(_value(rows, c, env, horizon, metric, True) or "(plant only)")
-        cells.append(_value(rows, c, "plant", 3600, "violation_s_velocity", False) or "–")
+    columns = ["learned 500 s: production m³/h", "violation s", "plant 500 s: production", "violation s"]
+    columns += ["plant 1 h: production", "violation s", "of them low velocity", "blockages per h"]
+
+    def cells(c):
+        out = [
+            _value(rows, c, env, horizon, metric, True) or "(plant only)"
+            for env, horizon in SETTINGS
+            for metric in ("production_m3_h", "violation_s_any")
+        ]
+        out.append(_value(rows, c, "plant", 3600, "violation_s_velocity", False) or "–")
         blockages = _row(rows, c, "plant", 3600, "blockages")
-        cells.append("–" if blockages is None else f"{blockages['mean']:.1f}")
-        lines.append(f"| {NAMES.get(c, c)} | " + " | ".join(cells) + " |")
-    lines.append("")
-    lines.append(_source(run))
-    return "\n".join(lines) + "\n"
+        return [*out, "–" if blockages is None else f"{blockages['mean']:.1f}"]
+
+    return _table(rows, run, columns, cells)
 
 
 def _source(run: dict) -> str:
