@@ -219,18 +219,9 @@ def test_transition_reward_and_info(root, world):
         hist, h_prev, setpoint = nxt, h_next, info["setpoint_m_min"]
 
 
-def test_noise_and_member_draws(world):
-    k, sigma = world.model.ensemble_size, world.residual_std
-    env = LearnedDredgerEnv(world=world, transition_noise=0.0, sample_member=True)
-    obs, _ = env.reset(seed=1)
-    st = world.model.stats
-    hist = obs.reshape(7, 7) * st["code_std"] + st["code_mean"]
-    obs, *_, info = env.step(np.array([0.2], np.float32))
-    members = world.model.predict_members(hist, info["setpoint_m_min"])
-    nxt = obs.reshape(7, 7)[-1] * st["code_std"] + st["code_mean"]
-    assert np.min(np.max(np.abs(members - nxt), axis=1)) < 1e-4  # one of the K members, exactly
-    assert k == 3
-    # noise: the deviation from the noiseless mean is residual_std × N(0, 1) per code
+def test_transition_noise_is_residual_std_per_code(world):
+    sigma, st = world.residual_std, world.model.stats
+    # the deviation from the noiseless mean is residual_std × N(0, 1) per code
     env0 = LearnedDredgerEnv(world=world, transition_noise=0.0)
     env2 = LearnedDredgerEnv(world=world, transition_noise=2.0)
     z = []
@@ -246,7 +237,7 @@ def test_noise_and_member_draws(world):
 
 
 def test_same_seed_same_trajectory(world):
-    env = LearnedDredgerEnv(world=world, sample_member=True, horizon=40)
+    env = LearnedDredgerEnv(world=world, horizon=40)
     a, b = rollout(env, 7, 30), rollout(env, 7, 30)
     other = rollout(env, 8, 30)
     for (oa, ra, *_), (ob, rb, *_) in zip(a, b):
@@ -335,7 +326,7 @@ def _same_info(ours: dict, theirs: dict):
 
 def test_vector_env_equals_gymnasiums_same_step_autoreset(world):
     """N = 3 with one ensemble forward a step against SyncVectorEnv(SAME_STEP) of single envs."""
-    opts = dict(horizon=6, sample_member=True)
+    opts = dict(horizon=6)
     ours = LearnedDredgerVectorEnv(3, world=world, **opts)
     assert ours.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
     theirs = SyncVectorEnv(
@@ -378,7 +369,7 @@ def test_vector_env_final_obs_and_info(world):
 
 def test_vector_seeds_are_per_env(world):
     def trajectory(seeds):
-        env = LearnedDredgerVectorEnv(3, world=world, horizon=8, sample_member=True)
+        env = LearnedDredgerVectorEnv(3, world=world, horizon=8)
         obs, _ = env.reset(seed=seeds)
         out = [obs]
         for t in range(20):

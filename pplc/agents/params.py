@@ -131,7 +131,6 @@ class Params(AgentParams):
     )
     # the learned env's options (pplc.envs.options: WorldOptions, TrainingOptions)
     transition_noise: float = option("transition_noise")
-    sample_member: bool = option("sample_member")
     uncertainty_penalty: float = option("uncertainty_penalty")
     bounded: bool | None = option("bounded")
     rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")

@@ -80,9 +80,6 @@ class EpisodeBatch:
 
     def __init__(self, world: LearnedWorld, n: int, options: EpisodeOptions, action_map: ActionMap):
         self.world, self.n, self.options, self.action_map = world, int(n), options, action_map
-        model = world.model
-        if options.world.sample_member and model.ensemble_size < 2:
-            raise ValueError("sample_member needs an ensemble (K > 1)")
         self.noise_std = options.world.transition_noise * world.residual_std
         self.history = torch.zeros(self.n, world.window, world.code_dim)
         self.setpoint = np.zeros(self.n)
@@ -139,9 +136,6 @@ class EpisodeBatch:
                 spread = std.mean(1).double().numpy()
             else:
                 nxt, spread = members[0], np.zeros(n)
-            if opt.sample_member:
-                pick = torch.as_tensor([rng.integers(k) for rng in rngs])
-                nxt = members[pick, torch.arange(n)]
             if opt.transition_noise > 0:
                 eps = np.stack([rng.standard_normal(world.code_dim) for rng in rngs])
                 nxt = nxt + torch.from_numpy((eps * self.noise_std).astype(np.float32))

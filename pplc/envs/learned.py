@@ -11,8 +11,7 @@ channels of the last and the next code (§4.3.2, eq. 14-19).
   mean and std of the codes, flattened row by row.
 - **Action** ``Box(-1, 1, (1,), float32)``: mapped linearly onto the setpoint
   range of the training logs and rate-limited (:class:`~pplc.envs.action.ActionMap`).
-- **Transition**: the ensemble mean of the next code (or one member drawn per
-  step, ``sample_member``) plus Gaussian noise of ``transition_noise`` × the
+- **Transition**: the ensemble mean of the next code plus Gaussian noise of ``transition_noise`` × the
   model's per-code ``residual_std`` (§5.3's random transition noise).
 - **Reward**: eq. 15, ``r = r^j + w_s r^s``, minus ``uncertainty_penalty`` × the
   ensemble spread (MOPO; λ = 0 by default).

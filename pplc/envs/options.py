@@ -49,8 +49,6 @@ class WorldOptions(_Options):
 
     - ``transition_noise``: the random transition noise of §5.3, Gaussian with
       the model's per-code ``residual_std`` times this factor (0: deterministic);
-    - ``sample_member``: the next code from one ensemble member drawn per step
-      (as MBPO/MOPO do) instead of the ensemble mean;
     - ``bounded``: the state kept within its range in the training codes
       (:class:`~pplc.envs.world.LearnedWorld`'s; ``None``: only when the SDAE
       carries channels beside its code);
@@ -63,11 +61,6 @@ class WorldOptions(_Options):
         "Random transition noise (source §5.3): times the model's residual std; 0: deterministic.",
         minimum=0,
         config="agents.transition_noise",
-    )
-    sample_member: bool = param(
-        False,
-        "Next code from one ensemble member per step (MBPO/MOPO) instead of the mean.",
-        config="agents.sample_member",
     )
     bounded: bool | None = param(
         True,

@@ -71,7 +71,6 @@ class Params:
     )
     # the learned world, as the agents trained in it (pplc.envs.options.WorldOptions)
     transition_noise: float = option("transition_noise")
-    sample_member: bool = option("sample_member")
     bounded: bool | None = option("bounded")
     rate_limit_m_min_per_s: float | None = option("rate_limit_m_min_per_s")
     rate_limit_percentile: float = option("rate_limit_percentile")

@@ -786,10 +786,6 @@ properties:
         minimum: 0
         default: 1.0
         description: 'Random transition noise (source §5.3): times the model''s residual std; 0: deterministic.'
-      sample_member:
-        type: boolean
-        default: false
-        description: Next code from one ensemble member per step (MBPO/MOPO) instead of the mean.
       uncertainty_penalty:
         type: number
         minimum: 0
