@@ -84,9 +84,6 @@ class AgentParams:
         "Inverse temperature of the softmax target (eq. 24); SD3's for BipedalWalker, Hopper, Humanoid.",
         minimum=0,
     )
-    softmax_importance: bool = param(
-        True, "Divide each softmax weight by the sampling density of its action (SD3's correction)."
-    )
     per: bool | None = param(None, "Prioritised replay (eq. 23); null: the algorithm's (td3 on, ddpg off).")
     softmax: bool | None = param(None, "Softmax target (eq. 24); null: the algorithm's (td3 on, ddpg off).")
     twin: bool | None = param(None, "Twin critics, min target; null: the algorithm's (td3 on, ddpg off).")

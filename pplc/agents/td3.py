@@ -57,7 +57,7 @@ class Learner:
         self.sigma, self.clip = cfg["target_noise"], cfg["target_noise_clip"]
         self.softmax, self.smoothing = cfg["softmax"], cfg["smoothing"]
         self.beta = cfg["softmax_beta"]
-        self.importance = cfg["softmax_importance"] and self.sigma > 0
+        self.importance = self.sigma > 0  # SD3 divides each softmax weight by its action's density
         self.explore = cfg["explore_noise"]
 
         hidden = tuple(cfg["hidden"])

@@ -705,10 +705,6 @@ properties:
         default: 0.05
         description: Inverse temperature of the softmax target (eq. 24); SD3's for BipedalWalker, Hopper,
           Humanoid.
-      softmax_importance:
-        type: boolean
-        default: true
-        description: Divide each softmax weight by the sampling density of its action (SD3's correction).
       per:
         type:
         - boolean
