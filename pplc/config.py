@@ -40,7 +40,11 @@ class WorkflowParams:
     experiment: str = P.param("pplc", "MLflow experiment name.", min_length=1)
     seed: int = P.param(0, "Seed of every learning stage.", minimum=0)
     window: int = P.param(
-        7, "History length (rows) of the dynamics model's input (source Fig. 5).", minimum=1, maximum=600
+        7,
+        "History length: the dynamics model's input is a window of this many codes, one per second "
+        "(source Fig. 5).",
+        minimum=1,
+        maximum=600,
     )
     train_fraction: float = P.param(
         0.8,

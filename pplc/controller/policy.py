@@ -243,7 +243,7 @@ class Controller(GuardedController):
         """Take in raw rows (``channel_names`` order) from before the warm-up: the line memory only.
 
         A memory of time constant tau needs about 3 tau seconds of rows
-        (:attr:`~pplc.line_memory.LineMemory.history_s`); the code window, 7.
+        (:attr:`~pplc.line_memory.LineMemory.history_s`); the window of codes, 7.
         """
         if self.line_memory is None or self._absent[self._cv]:
             return
@@ -253,7 +253,7 @@ class Controller(GuardedController):
         self._primed = True  # the stream's first row (a guard restart) keeps it
 
     def observation(self) -> np.ndarray:
-        """The policy's input: the code window standardised as in training (``LearnedWorld.observe``)."""
+        """The policy's input: the window of codes standardised as in training (``LearnedWorld.observe``)."""
         return ((self._history - self._obs_mean) / self._obs_std).reshape(-1)
 
     def _push(self, code: np.ndarray, times: int = 1) -> None:

@@ -1,14 +1,17 @@
 """Dynamics prediction: the CNN state-transition model (source §3.2, §4.2, eq. 9-10, Table 2, Fig. 11).
 
-Given the last ``window`` (7) SDAE feature vectors, a 7 × 7 matrix whose rows
-are the time steps t-6 … t and whose columns are the codes (source Fig. 5), and
-the swing-speed setpoint ``a_t`` in m/min, the model predicts the codes at t+1.
+Given a window of the last ``window`` (7) codes, the SDAE's feature vectors of
+``code_dim`` elements (14 by default; the source: 7), as a 7 × ``code_dim``
+matrix whose rows are the time steps t-6 … t and whose columns are the code's
+elements (source Fig. 5), and the swing-speed setpoint ``a_t`` in m/min, the
+model predicts the code at t+1.
 It is the simulator the agents learn against, so besides the source's one-step
 scores (Table 2) the stage reports open-loop rollouts and an ensemble's spread.
 
 Network (``network.py``; both architectures, widths ``channels = (64, 64)`` as
 Table 4, 3 × 3 "same" convolutions, 2 × 2 pooling with stride 2 in ceil mode,
-so 7 × 7 → 4 × 4 → 2 × 2)::
+so 7 × 7 → 4 × 4 → 2 × 2 at the source's ``code_dim`` 7, drawn below; at the
+default 14, 7 × 14 → 4 × 7 → 2 × 4, flatten 512, and the output has 14 elements)::
 
     window (1 × 7 × 7) ─ block(1→64) ─ pool ─ block(64→64) ─ pool ─ flatten (256)
                                                                       │
@@ -36,8 +39,8 @@ with the training windows'; the loss is the MSE of the normalised ``Δ``.
 20 %); an irregular time step also cuts. Nothing is selected on held-out data:
 fixed epochs, a cosine decay of the step size to 5 %, and the held-out loss and
 accuracy are only reported per epoch (Fig. 11). *Accuracy*: the share of
-held-out one-step predictions whose every code lies within
-``accuracy_tolerance`` (0.1) training stds of that code of the truth.
+held-out one-step predictions whose every code element lies within
+``accuracy_tolerance`` (0.1) training stds of that element of the truth.
 
 Beyond the source (``evaluate.py``): open-loop rollouts (the ensemble mean fed
 back with the logged actions for 10, 60 and 300 steps from held-out starting
@@ -47,12 +50,12 @@ through the SDAE, against "hold the last code"; and an ensemble of K members
 default), whose spread is the ``std`` that ``DynamicsModel.predict`` returns and
 is related to the actual held-out error under ``metrics.json["uncertainty"]``.
 The spread is epistemic only; ``predict(..., with_residual=True)`` adds in
-quadrature the ensemble mean's per-code RMS error on training windows (the part
+quadrature the ensemble mean's per-element RMS error on training windows (the part
 no member can predict, mostly measurement noise).
 
 Entry points: :mod:`pplc.dynamics.stage` (the stage, ``Params`` in
 :mod:`pplc.dynamics.params`), ``fit_dynamics`` (training on a codes frame),
-``DynamicsModel`` (``model.pt``; ``predict(history (B, 7, 7), action (B,)) →
+``DynamicsModel`` (``model.pt``; ``predict(history (B, window, code_dim), action (B,)) →
 (mean, std)``), ``plot_fig11_compare``. The names below are imported lazily,
 so declaring the stage does not load torch.
 """

@@ -123,7 +123,7 @@ def one_step(
 def spread_vs_error(std: np.ndarray, err: np.ndarray, code_std: np.ndarray, columns) -> dict:
     """How the ensemble spread (n, D) relates to the error of the ensemble mean (n, D)."""
     zs, ze = std / code_std, np.abs(err) / code_std
-    s, e = zs.mean(1), ze.mean(1)  # per sample: mean over codes, in training stds
+    s, e = zs.mean(1), ze.mean(1)  # per sample: mean over the code's elements, in training stds
     edges = np.quantile(s, np.linspace(0, 1, 6))
     q = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, 4)
     quintiles = [

@@ -207,10 +207,10 @@ class GroupedEnsemble:
 class DynamicsModel:
     """An ensemble of K CNN state-transition models with their normalisation.
 
-    ``predict(history, action)`` takes raw codes ``(B, window, code_dim)`` (rows
-    t-window+1 … t, oldest first) and the swing-speed setpoint at t in m/min
+    ``predict(history, action)`` takes windows of raw codes ``(B, window, code_dim)``
+    (rows t-window+1 … t, oldest first) and the swing-speed setpoint at t in m/min
     ``(B,)`` and returns the ensemble mean and standard deviation (over the
-    members, ddof 1; zeros for K = 1) of the codes at t+1, each ``(B, code_dim)``.
+    members, ddof 1; zeros for K = 1) of the code at t+1, each ``(B, code_dim)``.
     Each member predicts the normalised change, ``ŝ_{t+1} = s_t + Δ̂ σ_Δ + μ_Δ``.
 
     Attributes: ``window``, ``code_dim``, ``action`` (column name),
@@ -290,18 +290,18 @@ class DynamicsModel:
         return torch.from_numpy(h), torch.from_numpy(a), single
 
     def predict_members(self, history, action) -> np.ndarray:
-        """Every member's prediction of the codes at t+1: (K, B, code_dim)."""
+        """Every member's prediction of the code at t+1: (K, B, code_dim)."""
         h, a, single = self._check(history, action)
         with torch.inference_mode():
             out = self.members_torch(h, a).double().numpy()
         return out[:, 0] if single else out
 
     def predict(self, history, action, with_residual: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        """Ensemble mean and std of the codes at t+1, each (B, code_dim); (code_dim,) for one history.
+        """Ensemble mean and std of the code at t+1, each (B, code_dim); (code_dim,) for one history.
 
         ``std`` is the members' spread (epistemic: where the members disagree).
         ``with_residual=True`` adds, in quadrature, ``residual_std``: the RMS error
-        of the ensemble mean on training windows per code (what the model cannot
+        of the ensemble mean on training windows per code element (what the model cannot
         predict at all, mostly measurement noise), for a stochastic environment.
         """
         h, a, single = self._check(history, action)

@@ -75,7 +75,7 @@ class ConvBlock(nn.Module):
 class CNNDynamics(nn.Module):
     """(normalised window (B, W, D), normalised action (B,)) → normalised Δcode (B, D).
 
-    The window is a one-channel W × D image (rows = time steps, columns = codes,
+    The window is a one-channel W × D image (rows = time steps, columns = the code's elements,
     source Fig. 5). Per width in ``channels``: a ``ConvBlock`` and a pooling of
     ``pool`` × ``pool`` with stride ``pool`` (soft pooling for ``improved``, max
     pooling for ``conventional``). The flattened features and the action, as one

@@ -55,7 +55,7 @@ class Params:
     )
     accuracy_tolerance: float = param(
         0.1,
-        "Accuracy counts predictions with every code within this many training stds.",
+        "Accuracy counts predictions with every code element within this many training stds.",
         exclusive_minimum=0,
     )
 

@@ -14,7 +14,7 @@ K sequential trainings up to floating-point summation order
 throughout, so the checkpoint and ``model.pt`` hold them as before.
 
 The work per step is mostly memory-bound passes over the first block's
-activations (B·K × 7 × 7 × 64), not per-call overhead: batching alone gains
+activations (B·K × window × code_dim × 64), not per-call overhead: batching alone gains
 little; the speed comes from fewer and cheaper passes (the pooling's
 closed-form backward, no two-axis reductions, its largest buffer reused).
 """
@@ -74,7 +74,7 @@ def lr_factor(step: int, total: int) -> float:
 
 
 def accuracy(pred: np.ndarray, true: np.ndarray, code_std: np.ndarray, tol: float) -> float:
-    """Share of rows whose every code is within ``tol`` training stds of the truth."""
+    """Share of rows whose every code element is within ``tol`` training stds of the truth."""
     return float(np.mean(np.all(np.abs(pred - true) <= tol * code_std, axis=1)))
 
 
@@ -397,7 +397,7 @@ def fit_dynamics(
         "train_seconds": history[-1]["seconds"] if history else 0.0,
     }
     model = DynamicsModel([m.net for m in members], data.stats, meta)
-    # what the ensemble mean still misses on (up to 5,000 evenly spaced) training windows, per code
+    # what the ensemble mean still misses on (up to 5,000 evenly spaced) training windows, per code element
     ends = data.train[np.unique(np.linspace(0, len(data.train) - 1, 5000).round().astype(int))]
     with torch_session(seed, threads):
         mean, _ = model.predict(data.histories(ends), data.actions[ends])

@@ -118,10 +118,9 @@ class EpisodeBatch:
         """One second for every episode: (obs, reward, terminated, truncated, info), arrays over the batch.
 
         The setpoint follows the action through the :class:`ActionMap`; the
-        next code is the ensemble's mean (or one drawn member) plus the
-        transition noise (in a ``bounded`` world, kept within the state's
-        training range); the reward is eq. 15 on the decoded safety channels
-        of the last and the next code.
+        next code is the ensemble's mean plus the transition noise (in a
+        ``bounded`` world, kept within the state's training range); the reward
+        is eq. 15 on the decoded safety channels of the last and the next code.
         """
         world, opt, n = self.world, self.options.world, self.n
         actions = np.asarray(actions, dtype=np.float64).reshape(n)

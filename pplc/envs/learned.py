@@ -1,18 +1,19 @@
 """``LearnedDredgerEnv``: the learned cutter suction dredger as a Gymnasium environment (source §4.4, §5.3).
 
 The agent swings the cutter of a dredger that exists only as models learned
-offline from monitoring logs: the state is the last ``window`` (7) SDAE codes
-(§3.1.2), the CNN ensemble predicts the next code from them and the
-swing-speed setpoint (§3.2, §4.2), and the reward judges the decoded safety
-channels of the last and the next code (§4.3.2, eq. 14-19).
+offline from monitoring logs: the state is a window of the last ``window`` (7)
+SDAE codes (§3.1.2; ``code_dim`` elements each, 14 by default), the CNN
+ensemble predicts the next code from them and the swing-speed setpoint (§3.2,
+§4.2), and the reward judges the decoded safety channels of the last and the
+next code (§4.3.2, eq. 14-19).
 
-- **Observation** ``Box(-inf, inf, (window·code_dim,), float32)``: the code
-  window (oldest row first), standardised with the dynamics model's training
+- **Observation** ``Box(-inf, inf, (window·code_dim,), float32)``: the window
+  of codes (oldest row first), standardised with the dynamics model's training
   mean and std of the codes, flattened row by row.
 - **Action** ``Box(-1, 1, (1,), float32)``: mapped linearly onto the setpoint
   range of the training logs and rate-limited (:class:`~pplc.envs.action.ActionMap`).
 - **Transition**: the ensemble mean of the next code plus Gaussian noise of ``transition_noise`` × the
-  model's per-code ``residual_std`` (§5.3's random transition noise).
+  model's per-element ``residual_std`` (§5.3's random transition noise).
 - **Reward**: eq. 15, ``r = r^j + w_s r^s``, minus ``uncertainty_penalty`` × the
   ensemble spread (MOPO; λ = 0 by default).
 - **Episodes** of ``horizon`` steps (Table 4: 500; ``truncated`` after), each
@@ -23,7 +24,7 @@ channels of the last and the next code (§4.3.2, eq. 14-19).
 17), ``safety`` (r^s, eq. 18), ``uncertainty_penalty`` (what was subtracted),
 ``violations`` (bool (5,), the spec's concerns in order, of the next state),
 ``concentration`` (the decoded target channel), ``setpoint_m_min`` (the
-setpoint applied), ``ensemble_std`` (mean over codes of the members' std) and
+setpoint applied), ``ensemble_std`` (mean over the code's elements of the members' std) and
 ``safety_channels`` (the five decoded safety channels (5,), physical units).
 ``info`` of a reset: ``start_row`` (the codes row ending the start window),
 ``setpoint_m_min``, ``concentration``, ``safety_channels``.

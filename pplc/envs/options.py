@@ -48,7 +48,7 @@ class WorldOptions(_Options):
     """What defines the learned world (source §5.3; the bound and the rate limit are beyond the source).
 
     - ``transition_noise``: the random transition noise of §5.3, Gaussian with
-      the model's per-code ``residual_std`` times this factor (0: deterministic);
+      the model's per-element ``residual_std`` times this factor (0: deterministic);
     - ``bounded``: the state kept within its range in the training codes
       (:class:`~pplc.envs.world.LearnedWorld`'s; ``None``: only when the SDAE
       carries channels beside its code);
@@ -64,9 +64,9 @@ class WorldOptions(_Options):
     )
     bounded: bool | None = param(
         True,
-        "Keep the learned env's state within its range in the training codes (a 14-code world drifts "
-        "out of it under exploration; false: the source's); null: only when the SDAE carries channels "
-        "beside its code (docs/fidelity.md).",
+        "Keep the learned env's state within its range in the training codes (a world of 14-element "
+        "codes drifts out of it under exploration; false: the source's); null: only when the SDAE "
+        "carries channels beside its code (docs/fidelity.md).",
         config="agents.bounded",
     )
     rate_limit_m_min_per_s: float | None = param(

@@ -130,7 +130,7 @@ class LearnedWorld:
         # codes (a world cannot show what its logs never did). The CNN's extrapolation from a state
         # beyond that range feeds on itself; the decoder's tanh layers keep decoded channels in range,
         # but not the state. Channels carried beside the code (``sdae.carry_focus``) have no decoder
-        # at all, and a wider code (12 codes) drifts too: ``None`` bounds the state when channels are
+        # at all, and a wider code (12 elements) drifts too: ``None`` bounds the state when channels are
         # carried, and leaves it free otherwise, as in the source.
         self.explicit = list(sdae.explicit)
         self.bounded = bool(self.explicit) if bounded is None else bool(bounded)

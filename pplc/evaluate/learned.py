@@ -6,7 +6,7 @@ and the same transition-noise seeds, so the noise each one meets is drawn
 from the same generators (it differs only where the actions differ).
 
 A controller here is ``act(k, obs, info) -> actions (N, 1) in [-1, 1]``:
-``obs`` is the env's observation (the standardised code window), ``info`` the
+``obs`` is the env's observation (the standardised window of codes), ``info`` the
 last reset or step info (the decoded safety channels and concentration and
 the setpoint in force). What each controller gets:
 

@@ -1,4 +1,6 @@
-"""Feature extraction, source §3.1.2: a stacked denoising autoencoder to codes of ``code_dim`` (source: 7).
+"""Feature extraction, source §3.1.2: a stacked denoising autoencoder to codes of ``code_dim`` elements.
+
+One code is one row's feature vector: ``sdae.code_dim`` elements, 14 by default (the source: 7).
 
 - :mod:`pplc.sdae.estimator` — :class:`SDAE`, the scikit-learn-style estimator
   (torch; eq. 5-8);

@@ -2,8 +2,9 @@
 
 The screened state channels (slurry concentration and the channels related to
 it; never the swing-speed action) are compressed into a ``code_dim``-element
-feature vector (7 in the source study) that the dynamics model and the agents
-work in.
+feature vector, the *code* of the row (this estimator's default and the source
+study's: 7 elements; the workflow's ``sdae.code_dim``: 14), that the dynamics
+model and the agents work in.
 
 Architecture (``hidden=(64, 32)``, ``code_dim=7``, k input channels)::
 
@@ -32,7 +33,7 @@ encoding, decoding, loss):
 *Explicit channels* (``explicit``, beyond the source; none by default): named
 input channels carried beside the code unchanged, in standardised units. The
 code the dynamics model and the agents see is then ``code_dim + len(explicit)``
-long, ``[learned code, x_explicit]``; ``decode`` reads those channels from the
+elements long, ``[learned code, x_explicit]``; ``decode`` reads those channels from the
 extra elements instead of the decoder, and eq. 8 leaves them out (they need
 no reconstruction), so the learned code spends itself on the other channels.
 With the target and the reward's safety channels explicit, the reward sees the
@@ -147,7 +148,7 @@ class SDAE:
     Parameters
     ----------
     hidden : widths of the hidden layers between input and code, outermost first.
-    code_dim : length of the code (feature vector); 7 in the source study.
+    code_dim : elements of the code (the feature vector); 7 in the source study (the workflow: 14).
     noise_std : std of the additive Gaussian corruption, in standardised units.
     mask_fraction : fraction of entries set to 0 (masking noise) in corruption.
     pretrain_epochs : epochs of greedy pre-training per layer (0 skips it).
@@ -242,12 +243,12 @@ class SDAE:
 
     @property
     def n_codes(self) -> int:
-        """Length of the code ``encode`` returns: the learned code and the explicit channels."""
+        """Elements of the code ``encode`` returns: the learned code's, then the explicit channels."""
         return self.code_dim + len(self.explicit)
 
     @property
     def n_state(self) -> int:
-        """Length of the learned world's state: the code, and the line memory where the stage set one."""
+        """Elements of the learned world's state: the code's, and the line memory where the stage set one."""
         return self.n_codes + (getattr(self, "line_memory_", None) is not None)
 
     def _explicit_index(self) -> list[int]:

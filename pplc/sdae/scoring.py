@@ -1,7 +1,7 @@
 """Table 1 of the ``sdae`` stage: how much of the held-out rows the code gives back.
 
 The SDAE's reconstruction is scored beside its linear floor, PCA to as many
-components as the code has, by eq. 25-28 on the standardised channels (so the
+components as the code has elements, by eq. 25-28 on the standardised channels (so the
 channels weigh equally) and per physical channel. The floor sees only the
 channels the SDAE encodes: the explicit ones pass to both unchanged, so both
 get the same budget. With the reward spec the *focus* channels are scored once

@@ -68,8 +68,8 @@ class Params:
     )
     code_dim: int = param(
         14,
-        "Size of the code (the feature vector; 7 in the source): the smallest whose held-out R² meets "
-        "its targets on the default logs (docs/fidelity.md).",
+        "Elements of one code (the feature vector; 7 in the source): the smallest size whose held-out "
+        "R² meets its targets on the default logs (docs/fidelity.md).",
         minimum=1,
     )
     noise_std: float = param(
@@ -465,7 +465,7 @@ def _fit_and_score(inputs, outdir: Path, params: Params, seed: int, threads: int
 
 STAGE = Stage(
     name="sdae",
-    help="stacked denoising autoencoder to code_dim codes, 7 in the source (§3.1.2, Table 1)",
+    help="stacked denoising autoencoder to codes of code_dim elements (14; the source 7; §3.1.2, Table 1)",
     inputs={
         "logs": CLEAN_LOGS,
         "selected": SELECTED,

@@ -1,8 +1,9 @@
 # The source study's own configuration (Wei et al.), run whole under its own results root:
 #   snakemake --cores 2 --configfile config.yaml workflow/configs/source.yaml
-# Over config.yaml it restores what PPLC changed: 7 codes with the plain eq. 8 loss (no focus or
-# tail weight), the one-sided eq. 17 tendency and eq. 16's top-decile goal, the learned world
-# unbounded, Table 4's agents (gamma 0.99 at 1 Hz, 500-step episodes), and no predictive guard.
+# Over config.yaml it restores what PPLC changed: 7-element codes (code_dim 7) with the plain
+# eq. 8 loss (no focus or tail weight), the one-sided eq. 17 tendency and eq. 16's top-decile goal,
+# the learned world unbounded, Table 4's agents (gamma 0.99 at 1 Hz, 500-step episodes), and no
+# predictive guard.
 results: results/source
 experiment: pplc-source
 sdae:

@@ -155,7 +155,8 @@ properties:
     minimum: 1
     maximum: 600
     default: 7
-    description: History length (rows) of the dynamics model's input (source Fig. 5).
+    description: 'History length: the dynamics model''s input is a window of this many codes, one per
+      second (source Fig. 5).'
   train_fraction:
     type: number
     exclusiveMinimum: 0
@@ -232,8 +233,8 @@ properties:
         type: integer
         minimum: 1
         default: 14
-        description: 'Size of the code (the feature vector; 7 in the source): the smallest whose held-out
-          R² meets its targets on the default logs (docs/fidelity.md).'
+        description: 'Elements of one code (the feature vector; 7 in the source): the smallest size whose
+          held-out R² meets its targets on the default logs (docs/fidelity.md).'
       noise_std:
         type: number
         minimum: 0
@@ -584,7 +585,7 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 0.1
-        description: Accuracy counts predictions with every code within this many training stds.
+        description: Accuracy counts predictions with every code element within this many training stds.
   agents:
     type: object
     description: TD3 (Alg. 1) and DDPG (eq. 20-22) against the learned dredger (source §4.4, Table 4).
@@ -792,9 +793,9 @@ properties:
         - boolean
         - 'null'
         default: true
-        description: 'Keep the learned env''s state within its range in the training codes (a 14-code
-          world drifts out of it under exploration; false: the source''s); null: only when the SDAE carries
-          channels beside its code (docs/fidelity.md).'
+        description: 'Keep the learned env''s state within its range in the training codes (a world of
+          14-element codes drifts out of it under exploration; false: the source''s); null: only when
+          the SDAE carries channels beside its code (docs/fidelity.md).'
       rate_limit_m_min_per_s:
         type:
         - number
