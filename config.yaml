@@ -47,9 +47,9 @@ screen:
   max_drift: 1.0
   threads: 2
 
-# The defaults: 14 codes, the target and the safety channels weighted 5× in eq. 8 (the source: 7
-# codes, plain loss, `{code_dim: 7, focus_weight: 1, tail_weight: 0}`): the smallest code whose
-# held-out mean R² and reward-channel R² both meet their targets on the default logs (docs/fidelity.md).
+# The defaults: 14-element codes, the target and the safety channels weighted 5× in eq. 8 (the source:
+# 7-element codes, plain loss, `{code_dim: 7, focus_weight: 1, tail_weight: 0}`): on the default logs
+# 14 meets the held-out mean R² and reward-channel R² criteria with a margin, 13 only just (docs/fidelity.md).
 sdae: {}
 
 som: {}
@@ -72,7 +72,7 @@ agents:
   seeds: [0, 1, 2]
   threads: 1
   # by default the learned world's state is kept within its training range (`bounded`; the source:
-  # false): a 14-code world drifts out of it under exploration (docs/fidelity.md); the evaluation
+  # false): a world of 14-element codes drifts out of it under exploration (docs/fidelity.md); the evaluation
   # judges the agents in the same world
 
 # Offline RL baselines (docs/offline.md): d3rlpy's TD3+BC and IQL with their published defaults,

@@ -36,6 +36,7 @@ import torch  # noqa: E402
 
 from pplc.agents.train import train  # noqa: E402
 from pplc.envs import LearnedDredgerEnv, LearnedDredgerVectorEnv, LearnedWorld  # noqa: E402
+from pplc.envs.options import WorldOptions  # noqa: E402
 
 WARMUP = 500
 TARGET_RATIO, TARGET_SEED_STEPS = 3.0, 2000.0
@@ -91,7 +92,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    world = LearnedWorld.from_results(args.results)
+    world = LearnedWorld.from_results(args.results, bounded=WorldOptions().bounded)  # the study's world
     sb3 = bench_sb3(world, args.steps)
     plain = bench_ours(world, [0], args.steps, per=False, softmax=False)
     full = bench_ours(world, [0, 1, 2], args.steps)

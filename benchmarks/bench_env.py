@@ -38,6 +38,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from pplc.envs import LearnedDredgerEnv, LearnedDredgerVectorEnv, LearnedWorld  # noqa: E402
+from pplc.envs.options import WorldOptions  # noqa: E402
 
 TARGET_VECTOR3_STEP_MS = 0.5
 
@@ -106,7 +107,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--json", help="write the numbers here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
-    world = LearnedWorld.from_results(args.results)
+    world = LearnedWorld.from_results(args.results, bounded=WorldOptions().bounded)  # the study's world
     print(f"{world.model!r}; {len(world.starts)} start windows; torch threads {torch.get_num_threads()}")
     out = {"model": repr(world.model), "members_torch": {}, "env": {}}
     for b in (1, 3, 64):

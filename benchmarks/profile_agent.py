@@ -28,6 +28,7 @@ from torch.profiler import ProfilerActivity, profile  # noqa: E402
 
 from pplc.agents.train import train  # noqa: E402
 from pplc.envs import LearnedDredgerVectorEnv, LearnedWorld  # noqa: E402
+from pplc.envs.options import WorldOptions  # noqa: E402
 
 
 def caller(event) -> str:
@@ -47,7 +48,7 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
 
     torch.set_num_threads(1)
-    world = LearnedWorld.from_results(args.results)
+    world = LearnedWorld.from_results(args.results, bounded=WorldOptions().bounded)  # the study's world
     envs = LearnedDredgerVectorEnv(3, world=world, horizon=500)
     params = {"episodes": args.episodes, "episode_steps": 500, "warmup_steps": 500, "checkpoint_every": 10**6}
     with profile(activities=[ProfilerActivity.CPU], with_stack=True) as prof:

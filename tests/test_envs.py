@@ -389,6 +389,16 @@ def test_make_vec_uses_the_vector_env(root):
     assert obs.shape == (2, 49) and env.observation_space.shape == (2, 49)
 
 
+def test_an_env_made_from_a_results_root_is_the_studys_bounded_world(root, world):
+    """gymnasium.make from a results root trains in the world the agents trained in (agents.bounded)."""
+    assert not world.bounded  # the class alone: the source's unbounded world
+    for env in (
+        gym.make(ENV_ID, results=str(root)).unwrapped,
+        gym.make_vec(ENV_ID, num_envs=2, results=str(root)),
+    ):
+        assert env.world.bounded and torch.isfinite(env.world.state_high).all()
+
+
 # --------------------------------------------------------------------------- #
 # any Gymnasium agent: stable-baselines3's TD3
 # --------------------------------------------------------------------------- #

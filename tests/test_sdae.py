@@ -489,7 +489,7 @@ def test_stage_carrying_the_focus_channels_writes_the_longer_code(small, tmp_pat
     i = sel["channels"].index(TARGET)
     np.testing.assert_allclose(codes["code_10"] * model.scale_[i] + model.mean_[i], x, rtol=1e-12, atol=1e-12)
     assert all(m["physical"][c]["r2"] > 0.999999 for c in focus)  # read back, not decoded
-    assert any("carried beside the 5 learned codes" in s for s in lines)
+    assert any("carried beside the 5-element learned code" in s for s in lines)
 
 
 def test_tradeoff_script_runs_the_stage_for_each_setting(small, tmp_path):

@@ -91,8 +91,8 @@ class Controller(GuardedController):
         n_codes = self.encoder.n_out + len(self._explicit) + (self.line_memory is not None)
         if n_codes != self.code_dim or self.actor.n_in != self.window * self.code_dim:
             raise ValueError(
-                f"the policy acts on {self.window} x {self.code_dim} codes, the SDAE gives {n_codes} "
-                f"and the actor takes {self.actor.n_in} inputs"
+                f"the policy acts on windows of {self.window} codes of {self.code_dim} elements, "
+                f"the SDAE gives {n_codes} and the actor takes {self.actor.n_in} inputs"
             )
         self._mean, self._scale = np.asarray(sdae.mean_, np.float64), np.asarray(sdae.scale_, np.float64)
         self._obs_mean = np.asarray(policy["obs_mean"], dtype=np.float32).reshape(1, -1)

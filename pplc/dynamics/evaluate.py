@@ -80,8 +80,8 @@ def one_step(
         "persistence": accuracy(last, true, code_std, tol),
         "tolerance": tol,
         "definition": (
-            f"share of held-out one-step predictions (ensemble mean) whose every code is within ±{tol:g} "
-            "training standard deviations of that code of the truth"
+            f"share of held-out one-step predictions (ensemble mean) whose every code element is within "
+            f"±{tol:g} training standard deviations of that element of the truth"
         ),
     }
     K = members.shape[0]
@@ -108,8 +108,8 @@ def one_step(
     err = np.abs(mean - true)
     unc["with_residual"] = {
         "definition": (
-            "std = sqrt(spread² + residual_std²), residual_std the per-code RMS error of the ensemble mean "
-            "on training windows (DynamicsModel.predict(..., with_residual=True))"
+            "std = sqrt(spread² + residual_std²), residual_std the per-element RMS error of the ensemble "
+            "mean on training windows (DynamicsModel.predict(..., with_residual=True))"
         ),
         "residual_std": {c: float(v) for c, v in zip(data.code_columns, model.residual_std)},
         "spearman_pooled": _spearman((total / code_std).ravel(), (err / code_std).ravel()),

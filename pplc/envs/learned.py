@@ -37,14 +37,18 @@ import numpy as np
 from gymnasium import spaces
 
 from pplc.envs.episodes import EpisodeBatch, EpisodeOptions
+from pplc.envs.options import WorldOptions
 from pplc.envs.world import LearnedWorld
 
 
 def resolve_world(results, world: LearnedWorld | None, arch: str) -> LearnedWorld:
-    """The shared world if one is given, else one loaded from the results root."""
+    """The shared world if one is given, else the study's world loaded from the results root
+    (bounded as :class:`~pplc.envs.options.WorldOptions`' default, as the agents train in it)."""
     if (results is None) == (world is None):
         raise TypeError("give either results (a results root) or world (a LearnedWorld), not both")
-    return world if world is not None else LearnedWorld.from_results(results, arch=arch)
+    if world is not None:
+        return world
+    return LearnedWorld.from_results(results, arch=arch, bounded=WorldOptions().bounded)
 
 
 def start_rows(world: LearnedWorld, rows, n: int) -> np.ndarray:

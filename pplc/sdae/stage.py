@@ -68,8 +68,8 @@ class Params:
     )
     code_dim: int = param(
         14,
-        "Elements of one code (the feature vector; 7 in the source): the smallest size whose held-out "
-        "R² meets its targets on the default logs (docs/fidelity.md).",
+        "Elements of one code (the feature vector; 7 in the source): on the default logs 13 meets the "
+        "held-out R² criteria only just and 14 with a margin (docs/fidelity.md).",
         minimum=1,
     )
     noise_std: float = param(
@@ -279,7 +279,7 @@ def _fit(rows: _Rows, params: Params, weights, explicit: list[str], seed: int, t
     channel_weights, sample_weight = weights
     hp = {k: v for k, v in as_dict(params).items() if k in SDAE_PARAMS}
     if explicit:
-        log(f"sdae: {', '.join(explicit)} carried beside the {params.code_dim} learned codes")
+        log(f"sdae: {', '.join(explicit)} carried beside the {params.code_dim}-element learned code")
     model = SDAE(**hp, channel_weights=channel_weights, explicit=explicit, seed=seed, threads=threads)
     X_train, X_test = rows.X[: rows.n_train], rows.X[rows.n_train :]
     model.fit(
@@ -376,7 +376,7 @@ def _figure(path: Path, rows: _Rows, recon: Reconstruction, table: Table1, code_
         why,
         rows.table.units(shown),
         {"sdae": [table.r2(c) for c in shown], "pca": [table.pca_r2(c) for c in shown]},
-        f"SDAE ({len(channels)} channels → {code_dim} codes"
+        f"SDAE ({len(channels)} channels → {code_dim}-element codes"
         + (f" + {len(explicit)} carried" if explicit else "")
         + f") on held-out data from {start}; "
         f"mean R² SDAE {table.sdae['r2']:.3f}, PCA-{code_dim} {table.pca['r2']:.3f}",

@@ -233,8 +233,8 @@ properties:
         type: integer
         minimum: 1
         default: 14
-        description: 'Elements of one code (the feature vector; 7 in the source): the smallest size whose
-          held-out R² meets its targets on the default logs (docs/fidelity.md).'
+        description: 'Elements of one code (the feature vector; 7 in the source): on the default logs
+          13 meets the held-out R² criteria only just and 14 with a margin (docs/fidelity.md).'
       noise_std:
         type: number
         minimum: 0
