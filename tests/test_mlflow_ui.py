@@ -3,7 +3,7 @@
 MLflow 3 opens an experiment on its GenAI page ("Send your first trace")
 unless it knows the experiment holds training runs: the tracking code tags
 every experiment ``mlflow.experimentKind = custom_model_development``, and the
-README's link adds ``workflowType=machine_learning`` for the UI's own switch.
+The README's and docs/report.md's link adds ``workflowType=machine_learning`` for the UI's own switch.
 """
 
 from __future__ import annotations
@@ -68,8 +68,9 @@ def server(tmp_path):
         yield port, exp_id
 
 
-#: The README's links: the runs table sorted by name (MLflow nests child runs only when the table
-#: is sorted by date, so every stage run is on the first page), and the same as charts.
+#: The links of the README and docs/report.md: the runs table sorted by name (MLflow nests child
+#: runs only when the table is sorted by date, so every stage run is on the first page), and the
+#: same as charts.
 RUNS_QUERY = "workflowType=machine_learning&orderByKey=attributes.run_name&orderByAsc=true"
 CHARTS_QUERY = RUNS_QUERY + "&compareRunsMode=CHART"
 
