@@ -45,6 +45,7 @@ screen:
   mic_c: 15
   mic_backend: pplc
   max_drift: 1.0
+  groups: 4   # MIC in 4 jobs (screen-mic), merged by the screen
   threads: 2
 
 # The defaults: 14-element codes, the target and the safety channels weighted 5× in eq. 8 (the source:

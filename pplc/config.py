@@ -233,8 +233,9 @@ def job_params(config: dict, stage_name: str, **wildcards) -> dict:
     for f in P.job_fields(cls):
         path = P.config_path(f, stage.section)
         if path is None:
-            if f.name in wildcards:
-                out[f.name] = wildcards[f.name]
+            if f.name in wildcards:  # Snakemake's wildcards are strings
+                value = wildcards[f.name]
+                out[f.name] = int(value) if P._hints(cls)[f.name] is int else value
             continue
         missing = object()
         value = get_path(config, path, missing)

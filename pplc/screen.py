@@ -50,7 +50,26 @@ from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
 @dataclass(frozen=True)
-class Params:
+class MicParams:
+    """The MIC of eq. 3-4 and how its work is split: what the screen and each of its parts share."""
+
+    mic_alpha: float = param(
+        0.6, "Grid bound B = n^alpha (source setting 0.6).", exclusive_minimum=0, maximum=1
+    )
+    mic_c: int = param(15, "Clumps factor c of ApproxMaxMI (source setting 15).", minimum=1)
+    mic_backend: Literal["pplc", "minepy"] = param(
+        "pplc", "pplc.mic (exact, faster) or the minepy reference."
+    )
+    groups: int = param(
+        4,
+        "Groups of candidate channels whose MIC runs as separate jobs (screen-mic), merged by the screen: "
+        "on a cluster they spread over nodes; the values do not depend on it.",
+        minimum=1,
+    )
+
+
+@dataclass(frozen=True)
+class Params(MicParams):
     """Pearson + MIC screening of channels against the target (source §3.1.1)."""
 
     pearson_threshold: float = param(
@@ -58,13 +77,6 @@ class Params:
     )
     mic_threshold: float = param(
         0.25, "Keep a channel when its MIC (eq. 4) reaches this.", minimum=0, maximum=1
-    )
-    mic_alpha: float = param(
-        0.6, "Grid bound B = n^alpha (source setting 0.6).", exclusive_minimum=0, maximum=1
-    )
-    mic_c: int = param(15, "Clumps factor c of ApproxMaxMI (source setting 15).", minimum=1)
-    mic_backend: Literal["pplc", "minepy"] = param(
-        "pplc", "pplc.mic (exact, faster) or the minepy reference."
     )
     max_drift: float | None = param(
         1.0,
@@ -216,34 +228,76 @@ def plot_fig10(scores: pd.DataFrame, pearson_threshold: float, mic_threshold: fl
     return fig
 
 
-def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
-    """Stage ``screen``: score and select the channels of the clean logs (``inputs["logs"]``)."""
-    p, outdir = params, Path(outdir)
+def training_rows(inputs) -> tuple[pd.DataFrame, object, list[str], np.ndarray, np.ndarray]:
+    """The clean logs, their channel table, the candidate channels (every numeric one but the target
+    and the action) and their training rows ``X`` with the target ``y``."""
     logs = read_clean_logs(inputs["logs"])
     table = read_channel_table(inputs["channels"])
-    target, action, roles_safety = table.target, table.action, table.safety
-    safety = [c for c in roles_safety.values() if c in logs.columns]
-    candidates = [c for c in logs.columns if c not in (*FACT_COLUMNS, target, action)]
-    if not candidates:
+    names = [c for c in logs.columns if c not in (*FACT_COLUMNS, table.target, table.action)]
+    if not names:
         raise UserInputError("no channel besides the target and the action to screen", file=inputs["logs"])
     train = train_part(logs)
-    n_train = len(train)
-    X = train[candidates].to_numpy(dtype=np.float64)
-    y = train[target].to_numpy(dtype=np.float64)
+    return logs, table, names, train[names].to_numpy(dtype=np.float64), train[table.target].to_numpy(np.float64)
+
+
+def group(n: int, groups: int, index: int) -> np.ndarray:
+    """The candidates (by position) of group ``index`` of ``groups``: contiguous, sizes within one."""
+    return np.array_split(np.arange(n), groups)[index]
+
+
+#: The columns of a ``screen-mic`` part: the channel, its MIC and the settings it was computed at.
+PART_COLUMNS = ["channel", "mic", "mic_alpha", "mic_c", "mic_backend"]
+
+
+def read_mic_parts(paths, names: list[str], params: MicParams) -> np.ndarray:
+    """MIC of every candidate in ``names`` from the ``screen-mic`` parts, each found exactly once."""
+    found: dict[str, float] = {}
+    for path in paths:
+        part = pd.read_csv(path)
+        if list(part.columns) != PART_COLUMNS:
+            raise UserInputError(f"columns {list(part.columns)}, expected {PART_COLUMNS}", file=path)
+        settings = (params.mic_alpha, params.mic_c, params.mic_backend)
+        for i, row in enumerate(part.itertuples(index=False), start=2):
+            if (row.mic_alpha, row.mic_c, row.mic_backend) != settings:
+                raise UserInputError(f"MIC computed at other settings than {settings}", file=path, row=i)
+            if row.channel in found:
+                raise UserInputError(f"channel {row.channel!r} is in two parts", file=path, row=i)
+            found[row.channel] = float(row.mic)
+    missing = [c for c in names if c not in found]
+    if missing or len(found) != len(names):
+        extra = sorted(set(found) - set(names))
+        raise UserInputError(f"the MIC parts lack {missing[:5]} and hold channels not screened {extra[:5]}")
+    return np.array([found[c] for c in names])
+
+
+def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
+    """Stage ``screen``: score and select the channels of the clean logs (``inputs["logs"]``).
+
+    The MIC comes from the ``screen-mic`` parts where the rule hands them in (``inputs["mic"]``),
+    else it is computed here."""
+    p, outdir = params, Path(outdir)
+    logs, table, candidates, X, y = training_rows(inputs)
+    target, action, roles_safety = table.target, table.action, table.safety
+    safety = [c for c in roles_safety.values() if c in logs.columns]
+    n_train = len(X)
     log(f"screen: {len(candidates)} candidate channels, {n_train} training rows, MIC backend {p.mic_backend}")
 
     r = pearson(X, y)
-    m = mic_scores(
-        X,
-        y,
-        candidates,
-        alpha=p.mic_alpha,
-        c=p.mic_c,
-        backend=p.mic_backend,
-        threads=threads,
-        cache_dir=inputs.get("cache"),
-        log=log,
-    )
+    if inputs.get("mic"):
+        m = read_mic_parts(inputs["mic"], candidates, p)
+        log(f"screen: MIC of every channel from {len(inputs['mic'])} parts")
+    else:
+        m = mic_scores(
+            X,
+            y,
+            candidates,
+            alpha=p.mic_alpha,
+            c=p.mic_c,
+            backend=p.mic_backend,
+            threads=threads,
+            cache_dir=inputs.get("cache"),
+            log=log,
+        )
     counter = is_counter(X)
     drift = drift_ratio(X)
     drifting = drift > p.max_drift if p.max_drift is not None else np.zeros(len(candidates), bool)
@@ -297,6 +351,7 @@ STAGE = Stage(
     inputs={
         "logs": CLEAN_LOGS,
         "channels": CHANNEL_TABLE,
+        "mic": Input("screen-mic's parts (the MIC of every candidate); computed here without them", many=True),
         "cache": Input("folder of cached MIC values (resume)", scratch=True),
     },
     params=Params,

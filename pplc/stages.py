@@ -13,7 +13,8 @@ from pplc.stage import Stage
 STAGE_MODULES: dict[str, str] = {
     "simulate": "pplc.plant.stage",
     "ingest": "pplc.ingest",
-    "screen": "pplc.screen",
+    "screen": "pplc.screen",  # its Params declare the screen: section, so it comes before its parts
+    "screen-mic": "pplc.screen_mic",
     "sdae": "pplc.sdae.stage",
     "som": "pplc.som.stage",
     "reward": "pplc.reward.stage",

@@ -124,3 +124,31 @@ def test_drifting_channels_are_flagged():
     level_shift = np.where(t < 4000, 950.0, 930.0) + rng.normal(0, 2, 8000)
     ratios = drift_ratio(np.column_stack([stationary, wander, level_shift]))
     assert ratios[0] < 0.2 and ratios[1] > 1.0 and ratios[2] > 1.0
+
+
+def test_the_mic_parts_merged_give_the_screen_of_one_job(clean_dir, tmp_path):
+    """screen-mic per group, then the screen: the files of one screen job, to the byte."""
+    from pplc import screen_mic
+    from pplc.config import job_params
+    from pplc.io import UserInputError
+
+    inputs = {"logs": clean_dir / "logs.parquet", "channels": clean_dir / "channels.csv"}
+    quiet = {"threads": 1, "log": lambda m: None}
+    run(inputs, tmp_path / "whole", Params(), **quiet)
+    parts = [tmp_path / "mic" / f"{g}.csv" for g in range(3)]
+    for g in range(3):
+        screen_mic.run(inputs, tmp_path / "mic", screen_mic.Params(groups=3, group=g), **quiet)
+    run({**inputs, "mic": parts}, tmp_path / "merged", Params(groups=3), **quiet)
+    for name in ("scores.csv", "selected.json"):
+        assert (tmp_path / "merged" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes()
+    sizes = [len(pd.read_csv(p)) for p in parts]
+    n = json.loads((tmp_path / "whole" / "selected.json").read_text())["n_candidates"]
+    assert sum(sizes) == n and max(sizes) - min(sizes) <= 1
+    with pytest.raises(UserInputError, match="the MIC parts lack"):
+        run({**inputs, "mic": parts[:2]}, tmp_path / "short", Params(groups=3), **quiet)
+    with pytest.raises(UserInputError, match="other settings"):
+        run({**inputs, "mic": parts}, tmp_path / "other", Params(groups=3, mic_c=10), **quiet)
+    with pytest.raises(UserInputError, match="groups count from 0"):
+        screen_mic.run(inputs, tmp_path / "mic", screen_mic.Params(groups=3, group=3), **quiet)
+    # the rule's wildcard is a string: the job receives the group as a number
+    assert job_params({"screen": {"groups": 3}}, "screen-mic", group="2") == {"groups": 3, "group": 2}

@@ -290,6 +290,7 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
     assert set(children) == {
         "simulate",
         "ingest",
+        "screen_mic",
         "screen",
         "sdae",
         "som",
@@ -307,6 +308,8 @@ def test_smoke_runs_are_child_runs_with_metrics(smoke_run):
         "evaluate",
         "report",
     }
+    mic_runs = [r for r in runs if r.data.tags.get("rule") == "screen_mic"]  # one job per group of channels
+    assert sorted(r.data.tags["wildcard.group"] for r in mic_runs) == ["0", "1", "2", "3"]
     agent_runs = [r for r in runs if r.data.tags.get("rule") == "agent" and "child" not in r.data.tags]
     assert sorted(r.data.tags["wildcard.algo"] for r in agent_runs) == ["ddpg", "td3"]
     for r in agent_runs:  # per-episode returns of every seed as stepped metrics

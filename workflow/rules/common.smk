@@ -30,6 +30,7 @@ SEEDS = config["agents"]["seeds"]
 ALGOS = config["agents"]["algos"]
 OFFLINE_SEEDS = config["offline"]["seeds"]
 OFFLINE_ALGOS = config["offline"]["algos"]
+SCREEN_GROUPS = range(config["screen"]["groups"])
 # The study's critical path is simulate, ingest, screen, sdae, the improved ensemble, TD3 (the
 # longest job), the evaluation and the report. Where Snakemake has more ready jobs than cores,
 # it starts the higher priority first: the short SOM and reward jobs that the agents wait for,

@@ -170,18 +170,6 @@ properties:
     additionalProperties: false
     default: {}
     properties:
-      pearson_threshold:
-        type: number
-        minimum: 0
-        maximum: 1
-        default: 0.25
-        description: Keep a channel when |Pearson r| (eq. 2) reaches this.
-      mic_threshold:
-        type: number
-        minimum: 0
-        maximum: 1
-        default: 0.25
-        description: Keep a channel when its MIC (eq. 4) reaches this.
       mic_alpha:
         type: number
         maximum: 1
@@ -200,6 +188,24 @@ properties:
         - minepy
         default: pplc
         description: pplc.mic (exact, faster) or the minepy reference.
+      groups:
+        type: integer
+        minimum: 1
+        default: 4
+        description: 'Groups of candidate channels whose MIC runs as separate jobs (screen-mic), merged
+          by the screen: on a cluster they spread over nodes; the values do not depend on it.'
+      pearson_threshold:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.25
+        description: Keep a channel when |Pearson r| (eq. 2) reaches this.
+      mic_threshold:
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.25
+        description: Keep a channel when its MIC (eq. 4) reaches this.
       max_drift:
         type:
         - number

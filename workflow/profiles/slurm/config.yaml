@@ -10,7 +10,7 @@
 # asks for its threads (sbatch --cpus-per-task), mem_mb (--mem) and runtime in minutes (-t): see
 # `resources:` in workflow/rules/*.smk, and docs/slurm.md for how to change them here.
 executor: slurm
-# At most this many SLURM jobs queued or running at once (the default study is 28 jobs, few of
+# At most this many SLURM jobs queued or running at once (the default study is 32 jobs, few of
 # them ready at a time).
 jobs: 20
 # Job states come from squeue (works without SLURM accounting); a cluster with accounting
