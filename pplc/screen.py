@@ -237,7 +237,8 @@ def training_rows(inputs) -> tuple[pd.DataFrame, object, list[str], np.ndarray, 
     if not names:
         raise UserInputError("no channel besides the target and the action to screen", file=inputs["logs"])
     train = train_part(logs)
-    return logs, table, names, train[names].to_numpy(dtype=np.float64), train[table.target].to_numpy(np.float64)
+    X, y = train[names].to_numpy(dtype=np.float64), train[table.target].to_numpy(dtype=np.float64)
+    return logs, table, names, X, y
 
 
 def group(n: int, groups: int, index: int) -> np.ndarray:
@@ -351,7 +352,7 @@ STAGE = Stage(
     inputs={
         "logs": CLEAN_LOGS,
         "channels": CHANNEL_TABLE,
-        "mic": Input("screen-mic's parts (the MIC of every candidate); computed here without them", many=True),
+        "mic": Input("screen-mic's parts (every candidate's MIC); without them computed here", many=True),
         "cache": Input("folder of cached MIC values (resume)", scratch=True),
     },
     params=Params,

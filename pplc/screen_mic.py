@@ -26,7 +26,9 @@ from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 class Params(MicParams):
     """The MIC of one group of candidate channels (source §3.1.1, eq. 3-4)."""
 
-    group: int = param(0, "This job's group of candidates, from 0 (the rule's wildcard).", minimum=0, config=None)
+    group: int = param(
+        0, "This job's group of candidates, from 0 (the rule's wildcard).", minimum=0, config=None
+    )
 
 
 def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=print) -> StageResult:
