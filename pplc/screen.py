@@ -67,6 +67,20 @@ class MicParams:
         minimum=1,
     )
 
+    def scores(self, X, y, names, *, threads: int = 1, cache_dir=None, log=print) -> np.ndarray:
+        """:func:`mic_scores` at these settings."""
+        return mic_scores(
+            X,
+            y,
+            names,
+            alpha=self.mic_alpha,
+            c=self.mic_c,
+            backend=self.mic_backend,
+            threads=threads,
+            cache_dir=cache_dir,
+            log=log,
+        )
+
 
 @dataclass(frozen=True)
 class Params(MicParams):
@@ -288,17 +302,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
         m = read_mic_parts(inputs["mic"], candidates, p)
         log(f"screen: MIC of every channel from {len(inputs['mic'])} parts")
     else:
-        m = mic_scores(
-            X,
-            y,
-            candidates,
-            alpha=p.mic_alpha,
-            c=p.mic_c,
-            backend=p.mic_backend,
-            threads=threads,
-            cache_dir=inputs.get("cache"),
-            log=log,
-        )
+        m = p.scores(X, y, candidates, threads=threads, cache_dir=inputs.get("cache"), log=log)
     counter = is_counter(X)
     drift = drift_ratio(X)
     drifting = drift > p.max_drift if p.max_drift is not None else np.zeros(len(candidates), bool)

@@ -18,7 +18,7 @@ import pandas as pd
 
 from pplc.io import UserInputError, write_csv
 from pplc.params import param
-from pplc.screen import MicParams, group, mic_scores, training_rows
+from pplc.screen import MicParams, group, training_rows
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
@@ -40,17 +40,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     cols = group(len(names), p.groups, p.group)
     mine = [names[j] for j in cols]
     log(f"screen-mic: group {p.group} of {p.groups}: {len(mine)} of {len(names)} candidate channels")
-    m = mic_scores(
-        X[:, cols],
-        y,
-        mine,
-        alpha=p.mic_alpha,
-        c=p.mic_c,
-        backend=p.mic_backend,
-        threads=threads,
-        cache_dir=inputs.get("cache"),
-        log=log,
-    )
+    m = p.scores(X[:, cols], y, mine, threads=threads, cache_dir=inputs.get("cache"), log=log)
     part = pd.DataFrame(
         {"channel": mine, "mic": m, "mic_alpha": p.mic_alpha, "mic_c": p.mic_c, "mic_backend": p.mic_backend}
     )
