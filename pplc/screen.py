@@ -356,7 +356,9 @@ STAGE = Stage(
     inputs={
         "logs": CLEAN_LOGS,
         "channels": CHANNEL_TABLE,
-        "mic": Input("screen-mic's parts (every candidate's MIC); without them computed here", many=True),
+        "mic": Input(
+            "screen-mic's parts (every candidate's MIC); without them computed here", optional=True, many=True
+        ),
         "cache": Input("folder of cached MIC values (resume)", scratch=True),
     },
     params=Params,
