@@ -19,6 +19,8 @@ import subprocess
 import sys
 import time
 
+from pplc import cpu
+
 SETTINGS = {
     "native": {},
     "avx2": {"PPLC_CPU": "avx2"},
@@ -53,8 +55,7 @@ def main(argv=None) -> None:
     ap.add_argument("--steps", type=int, default=400, help="training steps of the one seed")
     ap.add_argument("--repeat", type=int, default=1, help="runs per setting")
     args = ap.parse_args(argv)
-    pinned = ("PPLC_CPU", "ATEN_CPU_CAPABILITY", "MKL_CBWR", "ONEDNN_MAX_CPU_ISA", "NPY_DISABLE_CPU_FEATURES")
-    base = {k: v for k, v in os.environ.items() if k not in pinned}
+    base = {k: v for k, v in os.environ.items() if k != "PPLC_CPU" and k not in cpu.AVX2}
     print(f"{'setting':16s} {'wall s':>7s}  capability  actor")
     for name, extra in SETTINGS.items():
         for _ in range(args.repeat):

@@ -264,23 +264,28 @@ def group(n: int, groups: int, index: int) -> np.ndarray:
 PART_COLUMNS = ["channel", "mic", "mic_alpha", "mic_c", "mic_backend"]
 
 
+def mic_part(names: list[str], mic: np.ndarray, params: MicParams) -> pd.DataFrame:
+    """One ``screen-mic`` part (:data:`PART_COLUMNS`), as :func:`read_mic_parts` reads it."""
+    settings = {"mic_alpha": params.mic_alpha, "mic_c": params.mic_c, "mic_backend": params.mic_backend}
+    return pd.DataFrame({"channel": names, "mic": mic, **settings})[PART_COLUMNS]
+
+
 def read_mic_parts(paths, names: list[str], params: MicParams) -> np.ndarray:
     """MIC of every candidate in ``names`` from the ``screen-mic`` parts, each found exactly once."""
+    settings = (params.mic_alpha, params.mic_c, params.mic_backend)
     found: dict[str, float] = {}
     for path in paths:
         part = pd.read_csv(path)
         if list(part.columns) != PART_COLUMNS:
             raise UserInputError(f"columns {list(part.columns)}, expected {PART_COLUMNS}", file=path)
-        settings = (params.mic_alpha, params.mic_c, params.mic_backend)
         for i, row in enumerate(part.itertuples(index=False), start=2):
             if (row.mic_alpha, row.mic_c, row.mic_backend) != settings:
                 raise UserInputError(f"MIC computed at other settings than {settings}", file=path, row=i)
             if row.channel in found:
                 raise UserInputError(f"channel {row.channel!r} is in two parts", file=path, row=i)
             found[row.channel] = float(row.mic)
-    missing = [c for c in names if c not in found]
-    if missing or len(found) != len(names):
-        extra = sorted(set(found) - set(names))
+    missing, extra = [c for c in names if c not in found], sorted(set(found) - set(names))
+    if missing or extra:
         raise UserInputError(f"the MIC parts lack {missing[:5]} and hold channels not screened {extra[:5]}")
     return np.array([found[c] for c in names])
 

@@ -14,11 +14,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-import pandas as pd
-
 from pplc.io import UserInputError, write_csv
 from pplc.params import param
-from pplc.screen import MicParams, group, training_rows
+from pplc.screen import MicParams, group, mic_part, training_rows
 from pplc.stage import CHANNEL_TABLE, CLEAN_LOGS, Input, Stage, StageResult
 
 
@@ -41,11 +39,8 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     mine = [names[j] for j in cols]
     log(f"screen-mic: group {p.group} of {p.groups}: {len(mine)} of {len(names)} candidate channels")
     m = p.scores(X[:, cols], y, mine, threads=threads, cache_dir=inputs.get("cache"), log=log)
-    part = pd.DataFrame(
-        {"channel": mine, "mic": m, "mic_alpha": p.mic_alpha, "mic_c": p.mic_c, "mic_backend": p.mic_backend}
-    )
     path = outdir / f"{p.group}.csv"
-    write_csv(path, part)
+    write_csv(path, mic_part(mine, m, p))
     return StageResult(metrics={"n_channels": len(mine)}, artifacts=[path])
 
 
