@@ -5,10 +5,12 @@
 
 Trains one TD3 seed for ``--steps`` steps in the study's learned world, once
 per setting, each in a fresh process (the libraries read the variables when
-they load): unpinned, ``PPLC_CPU=avx2``, and two other code paths
-(``ATEN_CPU_CAPABILITY=default``, ``MKL_CBWR=COMPATIBLE``). Prints each
+they load): unpinned, ``PPLC_CPU=avx2``, two other code paths
+(``ATEN_CPU_CAPABILITY=default``, ``MKL_CBWR=COMPATIBLE``) that stand for
+two other machines, and ``PPLC_CPU=avx2`` on each of those. Prints each
 run's wall time and a hash of the trained actor: equal hashes, equal agents.
-Run it on two machines and compare the ``avx2`` hashes.
+The pinned runs' hashes agree when the pin holds whatever the libraries
+would pick; run it on two machines and compare the ``avx2`` hashes too.
 """
 
 from __future__ import annotations
@@ -21,11 +23,16 @@ import time
 
 from pplc import cpu
 
+#: Two other code paths stand for two other machines (each library's choice set by its variable).
+OTHER_PATHS = {
+    "aten default": {"ATEN_CPU_CAPABILITY": "default"},
+    "mkl compatible": {"MKL_CBWR": "COMPATIBLE"},
+}
 SETTINGS = {
     "native": {},
     "avx2": {"PPLC_CPU": "avx2"},
-    "aten default": {"ATEN_CPU_CAPABILITY": "default"},
-    "mkl compatible": {"MKL_CBWR": "COMPATIBLE"},
+    **OTHER_PATHS,
+    **{f"avx2 over {name}": {**paths, "PPLC_CPU": "avx2"} for name, paths in OTHER_PATHS.items()},
 }
 
 PROBE = """
@@ -56,7 +63,7 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=1, help="runs per setting")
     args = ap.parse_args(argv)
     base = {k: v for k, v in os.environ.items() if k != "PPLC_CPU" and k not in cpu.AVX2}
-    print(f"{'setting':16s} {'wall s':>7s}  capability  actor")
+    print(f"{'setting':26s} {'wall s':>7s}  capability  actor")
     for name, extra in SETTINGS.items():
         for _ in range(args.repeat):
             start = time.perf_counter()
@@ -68,7 +75,7 @@ def main(argv=None) -> None:
                 check=True,
             )
             wall = time.perf_counter() - start
-            print(f"{name:16s} {wall:7.1f}  {out.stdout.strip()}")
+            print(f"{name:26s} {wall:7.1f}  {out.stdout.strip()}")
 
 
 if __name__ == "__main__":

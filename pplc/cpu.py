@@ -16,7 +16,10 @@ file upstream of the agents agreed.
 - ``ONEDNN_MAX_CPU_ISA=AVX2``: oneDNN's kernels (the CNN's convolutions);
 - ``NPY_DISABLE_CPU_FEATURES``: numpy's AVX-512 loops.
 
-A variable the user set already is kept. The default (``PPLC_CPU`` unset or
+The pin wins over a value set otherwise (a cluster module's ``MKL_CBWR=AUTO``
+would undo it unseen), so ``PPLC_CPU=avx2`` means the same code paths
+whatever the environment; for other settings, leave ``PPLC_CPU`` at
+``native`` and set the variables yourself. The default (``PPLC_CPU`` unset or
 ``native``) leaves the libraries free. Measured on this project's AMD EPYC
 (AVX2, no AVX-512): pinning costs no time, but MKL's own path there is not its
 AVX2 path, so a pinned run trains other agents than an unpinned one on the
@@ -40,18 +43,18 @@ CHOICES = {"native": {}, "avx2": AVX2}
 
 
 def pin(choice: str | None = None, environ=os.environ) -> dict[str, str]:
-    """Set the variables of ``choice`` (default: ``$PPLC_CPU``, else ``native``) that are unset.
+    """Set the variables of ``choice`` (default: ``$PPLC_CPU``, else ``native``), over any other value.
 
-    Returns what it set. Raises ``ValueError`` for an unknown choice, and
-    ``RuntimeError`` when numpy or torch is loaded already (the libraries read
-    the variables once, when they load)."""
+    Returns what it changed. Raises ``ValueError`` for an unknown choice, and
+    ``RuntimeError`` when it would change ``os.environ`` after numpy or torch
+    loaded (the libraries read the variables once, when they load)."""
     choice = (environ.get("PPLC_CPU") or "native") if choice is None else choice
     if choice not in CHOICES:
         raise ValueError(f"PPLC_CPU={choice!r} is not one of {', '.join(CHOICES)}")
-    todo = {k: v for k, v in CHOICES[choice].items() if k not in environ}
-    if todo:
+    todo = {k: v for k, v in CHOICES[choice].items() if environ.get(k) != v}
+    if todo and environ is os.environ:  # another mapping (a child's environment) can be pinned at any time
         loaded = [m for m in ("numpy", "torch") if m in sys.modules]
         if loaded:
             raise RuntimeError(f"pin the CPU before {' and '.join(loaded)} load: they read it once")
-        environ.update(todo)
+    environ.update(todo)
     return todo
