@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pandas as pd
@@ -161,6 +162,22 @@ def test_the_stage_writes_the_model_and_its_held_out_figures(fitted, tmp_path):
     metrics = read_json(out / "metrics.json")
     assert metrics["memory_s"] in (240, 360) and any(c.startswith("velocity") for c in metrics["checked"])
     assert LineForecast.from_dict(read_json(out / "model.json")).memory_s == metrics["memory_s"]
+
+
+def test_calibration_runs_too_short_for_the_memory_and_lead_are_one_clear_line(fitted, tmp_path):
+    _, _, spec, paths = fitted
+    spec_path = tmp_path / "spec.json"
+    spec.save(spec_path)
+    out = tmp_path / "forecast"
+    # 2 % of the training rows: a few hundred seconds, less than the memory and the 300 s lead
+    res = run_pplc(
+        "forecast", paths["logs"], paths["channels"], spec_path, out, "--calibration-share", "0.02"
+    )
+    assert res.returncode == 2 and "Traceback" not in res.stderr
+    line = res.stderr.strip().splitlines()[-1]
+    assert str(paths["logs"]) in line and "forecast.calibration_share" in line
+    assert re.search(r"the longest run of the \d+ calibration rows is \d+ s, .* need \d+ s", line)
+    assert not (out / "model.json").exists()
 
 
 # --------------------------------------------------------------------------- the guard

@@ -56,6 +56,10 @@ def _design(cv, cv_w, s) -> np.ndarray:
     return np.stack([np.ones_like(cv), cv, cv_w, s], axis=-1)
 
 
+class CalibrationTooShort(ValueError):
+    """No calibration row has the line's window behind it and the longest lead ahead in one run."""
+
+
 @dataclass(frozen=True)
 class LineForecast:
     """Safety channels ``lead`` seconds ahead under a held setpoint (see the module docstring)."""
@@ -150,7 +154,16 @@ class LineForecast:
         """
         bt = self.backtest(frame, every=every)
         if len(bt["rows"]) == 0:
-            raise ValueError("no calibration rows with a full window and every lead inside one run")
+            # A row needs the line's window behind it and the longest lead ahead, in one run.
+            need = self.memory_s + max(self.leads_s) + 1
+            longest = (
+                int(np.unique(frame["run"].to_numpy(), return_counts=True)[1].max()) if len(frame) else 0
+            )
+            raise CalibrationTooShort(
+                "no calibration rows with a full window and every lead inside one run: the longest run "
+                f"of the {len(frame)} calibration rows is {longest} s, the line's memory ({self.memory_s} s) "
+                f"and the longest lead ({max(self.leads_s)} s) need {need} s"
+            )
         margin = np.array([[_quantile(e, self.coverage) for e in per] for per in bt["unsafe_error"]])
         r2 = np.array(
             [[_r2_values(bt["actual"][:, k, j], bt["predicted"][:, k, j]) for j in range(len(self.leads_s))]

@@ -56,7 +56,7 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
     import numpy as np
 
     from pplc.channels import read_channel_table
-    from pplc.controller.forecast import LineForecast
+    from pplc.controller.forecast import CalibrationTooShort, LineForecast
     from pplc.reward.spec import RewardSpec
     from pplc.runs import read_clean_logs
 
@@ -77,6 +77,9 @@ def run(inputs, outdir, params: Params, *, seed: int = 0, threads: int = 1, log=
             memory_candidates_s=p.memory_candidates_s, leads_s=p.leads_s, yield_window_s=p.yield_window_s,
             mix_s=p.mix_s, bias_window_s=p.bias_window_s, coverage=p.coverage,
         ).calibrate(cal_rows, min_r2=p.min_r2)  # fmt: skip
+    except CalibrationTooShort as exc:
+        hint = "give longer logs, a larger forecast.calibration_share or shorter forecast.leads_s"
+        raise UserInputError(f"{exc}; {hint}", file=inputs["logs"]) from None
     except ValueError as exc:
         raise UserInputError(str(exc), file=inputs["logs"]) from None
     test = logs[logs["split"].to_numpy() == "test"]
