@@ -155,14 +155,14 @@ class LineForecast:
         bt = self.backtest(frame, every=every)
         if len(bt["rows"]) == 0:
             # A row needs the line's window behind it and the longest lead ahead, in one run.
-            need = self.memory_s + max(self.leads_s) + 1
+            lead = max(self.leads_s)
             longest = (
                 int(np.unique(frame["run"].to_numpy(), return_counts=True)[1].max()) if len(frame) else 0
             )
             raise CalibrationTooShort(
                 "no calibration rows with a full window and every lead inside one run: the longest run "
                 f"of the {len(frame)} calibration rows is {longest} s, the line's memory ({self.memory_s} s) "
-                f"and the longest lead ({max(self.leads_s)} s) need {need} s"
+                f"and the longest lead ({lead} s) need {self.memory_s + lead + 1} s"
             )
         margin = np.array([[_quantile(e, self.coverage) for e in per] for per in bt["unsafe_error"]])
         r2 = np.array(
